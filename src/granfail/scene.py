@@ -345,7 +345,7 @@ class Scene:
         if b.positions.shape != (n, 3) or b.velocities.shape != (n, 3) or b.angular_velocities.shape != (n, 3) \
                 or len(b.materials) != n or b.kinds.shape != (n,):
             raise ConfigError("bodies: arrays of inconsistent length")
-        for arr, what in ((b.positions, "position"), (b.velocities, "velocity"),
+        for arr, what in () if n == 0 else ((b.positions, "position"), (b.velocities, "velocity"),
                           (b.angular_velocities, "angular_velocity"), (b.radii, "radius")):
             bad = np.flatnonzero(~np.isfinite(arr).reshape(n, -1).all(axis=1))
             if bad.size:

@@ -1,0 +1,484 @@
+"""Compiled kernels of the Numba backend: neighbour list, contact forces, the step loop.
+
+Conventions follow LIGGGHTS ``pair gran model hertz tangential history`` (SPEC section 2):
+for a pair (i, j) the unit normal ``en`` points from j to i, lever arms are
+``cr = r - delta/2``, the shear displacement is incremented by the relative tangential velocity
+times dt and then projected onto the contact plane, the Coulomb test compares the spring force
+``kt |xi|`` with ``mu |Fn|`` (``Fn`` including damping), and a sliding contact has no tangential
+damping. Integration is velocity Verlet with the forces evaluated at half-step velocities (the
+LAMMPS/LIGGGHTS ``nve/sphere`` order).
+
+Parallelism: forces are computed once per pair into per-pair arrays (parallel over pairs), then
+each body gathers its pairs in a fixed order through a CSR index (parallel over bodies). No two
+threads write the same memory, and the summation order does not depend on the thread count, so
+results are bit-identical for any number of threads.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+SQRT_FIVE_SIXTHS = math.sqrt(5.0 / 6.0)
+
+# Status codes returned by run_chunk / per-body error codes.
+STATUS_DONE = 0
+STATUS_REBUILD = 1
+STATUS_ERROR = 2
+
+ERR_NONE = 0
+ERR_NONFINITE = 1
+ERR_OVERLAP = 2
+ERR_COINCIDENT = 3
+ERR_THROUGH_WALL = 4
+
+WALL_PLANE = 0
+WALL_CYLINDER = 1
+
+
+@njit(cache=True, inline="always")
+def _contact(enx, eny, enz, r, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, yeff, geff, beta, mu,
+             friction, shear_update, dt, xi):
+    """Hertz-Mindlin force of one contact; updates the shear history ``xi`` in place.
+
+    ``ws`` is ``cri * omega_i + crj * omega_j``. Returns the normal force magnitude, the
+    tangential force vector on body i and the sliding flag.
+    """
+    sqrtval = math.sqrt(reff * delta)
+    sn = 2.0 * yeff * sqrtval
+    kn = 4.0 / 3.0 * yeff * sqrtval
+    gamman = -2.0 * SQRT_FIVE_SIXTHS * beta * math.sqrt(sn * meff)
+    vn = vrx * enx + vry * eny + vrz * enz
+    fn = kn * delta - gamman * vn
+    if not friction:
+        return fn, 0.0, 0.0, 0.0, False
+    st = 8.0 * geff * sqrtval
+    kt = st
+    gammat = -2.0 * SQRT_FIVE_SIXTHS * beta * math.sqrt(st * meff)
+    # relative tangential velocity at the contact point
+    rinv = 1.0 / r
+    wr1 = wsx * rinv
+    wr2 = wsy * rinv
+    wr3 = wsz * rinv
+    dx = enx * r
+    dy = eny * r
+    dz = enz * r
+    vtr1 = vrx - vn * enx - (dz * wr2 - dy * wr3)
+    vtr2 = vry - vn * eny - (dx * wr3 - dz * wr1)
+    vtr3 = vrz - vn * enz - (dy * wr1 - dx * wr2)
+    if shear_update:
+        xi[0] += vtr1 * dt
+        xi[1] += vtr2 * dt
+        xi[2] += vtr3 * dt
+        rsht = xi[0] * enx + xi[1] * eny + xi[2] * enz
+        xi[0] -= rsht * enx
+        xi[1] -= rsht * eny
+        xi[2] -= rsht * enz
+    shrmag = math.sqrt(xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2])
+    ft1 = -kt * xi[0]
+    ft2 = -kt * xi[1]
+    ft3 = -kt * xi[2]
+    ft_shear = kt * shrmag
+    ft_friction = mu * abs(fn)
+    sliding = False
+    if ft_shear > ft_friction:
+        sliding = True
+        if shrmag != 0.0:
+            ratio = ft_friction / ft_shear
+            ft1 *= ratio
+            ft2 *= ratio
+            ft3 *= ratio
+            xi[0] = -ft1 / kt
+            xi[1] = -ft2 / kt
+            xi[2] = -ft3 / kt
+        else:
+            ft1 = 0.0
+            ft2 = 0.0
+            ft3 = 0.0
+    else:
+        ft1 -= gammat * vtr1
+        ft2 -= gammat * vtr2
+        ft3 -= gammat * vtr3
+    return fn, ft1, ft2, ft3, sliding
+
+
+@njit(cache=True, parallel=True)
+def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time, dt,
+                   pi, pj, pxi, pfn, pft, pdelta, pslide, ptor_i, ptor_j,
+                   csr_off, csr_pair, csr_side,
+                   wall_type, wall_p, wall_n, wall_r, wall_mat, wxi, wfn, wft, wdelta, wslide,
+                   yeff, geff, beta, mu, friction, shear_update, max_overlap, f, tq, err, errval):
+    """Forces and torques on every body; per-contact results are stored for snapshots."""
+    npairs = pi.shape[0]
+    for p in prange(npairs):
+        i = pi[p]
+        j = pj[p]
+        dx = x[i, 0] - x[j, 0]
+        dy = x[i, 1] - x[j, 1]
+        dz = x[i, 2] - x[j, 2]
+        r2 = dx * dx + dy * dy + dz * dz
+        radsum = rad[i] + rad[j]
+        if r2 >= radsum * radsum:
+            # surfaces apart: the contact (if any) ends and its history is deleted
+            for c in range(3):
+                pxi[p, c] = 0.0
+                pfn[p, c] = 0.0
+                pft[p, c] = 0.0
+                ptor_i[p, c] = 0.0
+                ptor_j[p, c] = 0.0
+            pdelta[p] = 0.0
+            pslide[p] = False
+            continue
+        r = math.sqrt(r2)
+        if r == 0.0:
+            pdelta[p] = radsum
+            for c in range(3):
+                pfn[p, c] = 0.0
+                pft[p, c] = 0.0
+                ptor_i[p, c] = 0.0
+                ptor_j[p, c] = 0.0
+            pslide[p] = False
+            continue
+        enx = dx / r
+        eny = dy / r
+        enz = dz / r
+        delta = radsum - r
+        cri = rad[i] - 0.5 * delta
+        crj = rad[j] - 0.5 * delta
+        a = mat[i]
+        b = mat[j]
+        fn, ft1, ft2, ft3, sl = _contact(
+            enx, eny, enz, r, delta,
+            v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
+            cri * w[i, 0] + crj * w[j, 0], cri * w[i, 1] + crj * w[j, 1], cri * w[i, 2] + crj * w[j, 2],
+            rad[i] * rad[j] / radsum, mass[i] * mass[j] / (mass[i] + mass[j]),
+            yeff[a, b], geff[a, b], beta[a, b], mu[a, b], friction, shear_update, dt, pxi[p])
+        pfn[p, 0] = fn * enx
+        pfn[p, 1] = fn * eny
+        pfn[p, 2] = fn * enz
+        pft[p, 0] = ft1
+        pft[p, 1] = ft2
+        pft[p, 2] = ft3
+        pdelta[p] = delta
+        pslide[p] = sl
+        tor1 = eny * ft3 - enz * ft2
+        tor2 = enz * ft1 - enx * ft3
+        tor3 = enx * ft2 - eny * ft1
+        ptor_i[p, 0] = -cri * tor1
+        ptor_i[p, 1] = -cri * tor2
+        ptor_i[p, 2] = -cri * tor3
+        ptor_j[p, 0] = -crj * tor1
+        ptor_j[p, 1] = -crj * tor2
+        ptor_j[p, 2] = -crj * tor3
+
+    n = x.shape[0]
+    nwalls = wall_type.shape[0]
+    for k in prange(n):
+        code = ERR_NONE
+        val = 0.0
+        fx = mass[k] * gravity[0]
+        fy = mass[k] * gravity[1]
+        fz = mass[k] * gravity[2]
+        if ext_t0[k] == ext_t0[k]:  # NaN start time means: no external force on this body
+            ramp = max(time - ext_t0[k], 0.0)
+            fx += ext0[k, 0] + extrate[k, 0] * ramp
+            fy += ext0[k, 1] + extrate[k, 1] * ramp
+            fz += ext0[k, 2] + extrate[k, 2] * ramp
+        tx = 0.0
+        ty = 0.0
+        tz = 0.0
+        for e in range(csr_off[k], csr_off[k + 1]):
+            p = csr_pair[e]
+            if pdelta[p] <= 0.0:
+                continue
+            other = pj[p] if csr_side[e] == 0 else pi[p]
+            limit = max_overlap * min(rad[k], rad[other])
+            if pdelta[p] > limit:
+                if pdelta[p] >= rad[k] + rad[other]:
+                    code = ERR_COINCIDENT
+                else:
+                    code = ERR_OVERLAP
+                val = pdelta[p] / min(rad[k], rad[other])
+            if csr_side[e] == 0:
+                fx += pfn[p, 0] + pft[p, 0]
+                fy += pfn[p, 1] + pft[p, 1]
+                fz += pfn[p, 2] + pft[p, 2]
+                tx += ptor_i[p, 0]
+                ty += ptor_i[p, 1]
+                tz += ptor_i[p, 2]
+            else:
+                fx -= pfn[p, 0] + pft[p, 0]
+                fy -= pfn[p, 1] + pft[p, 1]
+                fz -= pfn[p, 2] + pft[p, 2]
+                tx += ptor_j[p, 0]
+                ty += ptor_j[p, 1]
+                tz += ptor_j[p, 2]
+        for wi in range(nwalls):
+            if wall_type[wi] == WALL_PLANE:
+                nx = wall_n[wi, 0]
+                ny = wall_n[wi, 1]
+                nz = wall_n[wi, 2]
+                dist = ((x[k, 0] - wall_p[wi, 0]) * nx + (x[k, 1] - wall_p[wi, 1]) * ny
+                        + (x[k, 2] - wall_p[wi, 2]) * nz)
+                enx = nx
+                eny = ny
+                enz = nz
+            else:
+                rx = x[k, 0] - wall_p[wi, 0]
+                ry = x[k, 1] - wall_p[wi, 1]
+                rho = math.sqrt(rx * rx + ry * ry)
+                dist = wall_r[wi] - rho
+                if rho > 0.0:
+                    enx = -rx / rho
+                    eny = -ry / rho
+                else:
+                    enx = 0.0
+                    eny = 0.0
+                enz = 0.0
+            if dist >= rad[k]:
+                for c in range(3):
+                    wxi[k, wi, c] = 0.0
+                    wfn[k, wi, c] = 0.0
+                    wft[k, wi, c] = 0.0
+                wdelta[k, wi] = 0.0
+                wslide[k, wi] = False
+                continue
+            if dist <= 0.0:
+                code = ERR_THROUGH_WALL
+                val = dist
+                continue
+            delta = rad[k] - dist
+            if delta > max_overlap * rad[k] and code == ERR_NONE:
+                code = ERR_OVERLAP
+                val = delta / rad[k]
+            cr = rad[k] - 0.5 * delta
+            a = mat[k]
+            b = wall_mat[wi]
+            fn, ft1, ft2, ft3, sl = _contact(
+                enx, eny, enz, dist, delta, v[k, 0], v[k, 1], v[k, 2],
+                cr * w[k, 0], cr * w[k, 1], cr * w[k, 2], rad[k], mass[k],
+                yeff[a, b], geff[a, b], beta[a, b], mu[a, b], friction, shear_update, dt, wxi[k, wi])
+            wfn[k, wi, 0] = fn * enx
+            wfn[k, wi, 1] = fn * eny
+            wfn[k, wi, 2] = fn * enz
+            wft[k, wi, 0] = ft1
+            wft[k, wi, 1] = ft2
+            wft[k, wi, 2] = ft3
+            wdelta[k, wi] = delta
+            wslide[k, wi] = sl
+            fx += fn * enx + ft1
+            fy += fn * eny + ft2
+            fz += fn * enz + ft3
+            tx += -cr * (eny * ft3 - enz * ft2)
+            ty += -cr * (enz * ft1 - enx * ft3)
+            tz += -cr * (enx * ft2 - eny * ft1)
+        f[k, 0] = fx
+        f[k, 1] = fy
+        f[k, 2] = fz
+        tq[k, 0] = tx
+        tq[k, 1] = ty
+        tq[k, 2] = tz
+        if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fz)) and code == ERR_NONE:
+            code = ERR_NONFINITE
+            val = fx + fy + fz
+        err[k] = code
+        errval[k] = val
+
+
+@njit(cache=True, parallel=True)
+def run_chunk(nsteps, step0, dt, skin_half_sq,
+              x, v, w, f, tq, x_ref, rad, mass, inv_mass, inv_inertia, mat,
+              ext0, extrate, ext_t0, gravity,
+              pi, pj, pxi, pfn, pft, pdelta, pslide, ptor_i, ptor_j, csr_off, csr_pair, csr_side,
+              wall_type, wall_p, wall_n, wall_r, wall_mat, wxi, wfn, wft, wdelta, wslide,
+              yeff, geff, beta, mu, friction, max_overlap, err, errval):
+    """Take up to ``nsteps`` velocity-Verlet steps.
+
+    Returns ``(steps_taken, status)``: ``STATUS_DONE``, ``STATUS_REBUILD`` (the next drift would
+    move a body more than half the skin from its position at the last neighbour-list build; the
+    caller rebuilds and calls again) or ``STATUS_ERROR`` (see ``err``/``errval`` per body).
+    """
+    n = x.shape[0]
+    hdt = 0.5 * dt
+    for s in range(nsteps):
+        # Would this step's drift leave the neighbour list's validity region?
+        rebuild = False
+        for k in range(n):
+            px = x[k, 0] + dt * (v[k, 0] + hdt * f[k, 0] * inv_mass[k]) - x_ref[k, 0]
+            py = x[k, 1] + dt * (v[k, 1] + hdt * f[k, 1] * inv_mass[k]) - x_ref[k, 1]
+            pz = x[k, 2] + dt * (v[k, 2] + hdt * f[k, 2] * inv_mass[k]) - x_ref[k, 2]
+            if px * px + py * py + pz * pz > skin_half_sq:
+                rebuild = True
+                break
+        if rebuild:
+            return s, STATUS_REBUILD
+        for k in prange(n):
+            for c in range(3):
+                v[k, c] += hdt * f[k, c] * inv_mass[k]
+                w[k, c] += hdt * tq[k, c] * inv_inertia[k]
+                x[k, c] += dt * v[k, c]
+        time = (step0 + s + 1) * dt
+        compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time, dt,
+                       pi, pj, pxi, pfn, pft, pdelta, pslide, ptor_i, ptor_j, csr_off, csr_pair, csr_side,
+                       wall_type, wall_p, wall_n, wall_r, wall_mat, wxi, wfn, wft, wdelta, wslide,
+                       yeff, geff, beta, mu, friction, True, max_overlap, f, tq, err, errval)
+        for k in prange(n):
+            for c in range(3):
+                v[k, c] += hdt * f[k, c] * inv_mass[k]
+                w[k, c] += hdt * tq[k, c] * inv_inertia[k]
+        for k in range(n):
+            if err[k] != ERR_NONE:
+                return s + 1, STATUS_ERROR
+    return nsteps, STATUS_DONE
+
+
+@njit(cache=True)
+def build_pairs(x, rad, large, skin):
+    """Candidate pairs (i < j, sorted) with centre distance below ``r_i + r_j + skin``.
+
+    Small bodies are binned in a cell grid sized by the largest small body; large bodies (the
+    intruder) are tested against every body directly, so they do not inflate the cells.
+    """
+    n = x.shape[0]
+    nsmall = 0
+    rmax = 0.0
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for k in range(n):
+        if not large[k]:
+            nsmall += 1
+            rmax = max(rmax, rad[k])
+            for c in range(3):
+                lo[c] = min(lo[c], x[k, c])
+                hi[c] = max(hi[c], x[k, c])
+    cap = 64
+    ci = np.empty(cap, np.int64)
+    cj = np.empty(cap, np.int64)
+    count = 0
+    if nsmall > 1:
+        cell = 2.0 * rmax + skin
+        dims = np.empty(3, np.int64)
+        for c in range(3):
+            dims[c] = int((hi[c] - lo[c]) / cell) + 1
+        # keep the grid no larger than a few cells per body (a stray body must not explode it)
+        while dims[0] * dims[1] * dims[2] > 8 * nsmall + 64:
+            cell *= 1.5
+            for c in range(3):
+                dims[c] = int((hi[c] - lo[c]) / cell) + 1
+        ncell = dims[0] * dims[1] * dims[2]
+        cid = np.full(n, -1, np.int64)
+        cstart = np.zeros(ncell + 1, np.int64)
+        for k in range(n):
+            if not large[k]:
+                ix = min(int((x[k, 0] - lo[0]) / cell), dims[0] - 1)
+                iy = min(int((x[k, 1] - lo[1]) / cell), dims[1] - 1)
+                iz = min(int((x[k, 2] - lo[2]) / cell), dims[2] - 1)
+                cid[k] = (ix * dims[1] + iy) * dims[2] + iz
+                cstart[cid[k] + 1] += 1
+        for c in range(ncell):
+            cstart[c + 1] += cstart[c]
+        fill = cstart[:-1].copy()
+        order = np.empty(nsmall, np.int64)
+        for k in range(n):
+            if cid[k] >= 0:
+                order[fill[cid[k]]] = k
+                fill[cid[k]] += 1
+        for k in range(n):
+            if cid[k] < 0:
+                continue
+            c0 = cid[k]
+            iz = c0 % dims[2]
+            iy = (c0 // dims[2]) % dims[1]
+            ix = c0 // (dims[1] * dims[2])
+            for ax in range(max(ix - 1, 0), min(ix + 2, dims[0])):
+                for ay in range(max(iy - 1, 0), min(iy + 2, dims[1])):
+                    for az in range(max(iz - 1, 0), min(iz + 2, dims[2])):
+                        cc = (ax * dims[1] + ay) * dims[2] + az
+                        for e in range(cstart[cc], cstart[cc + 1]):
+                            m = order[e]
+                            if m <= k:
+                                continue
+                            cut = rad[k] + rad[m] + skin
+                            d2 = 0.0
+                            for c in range(3):
+                                d = x[k, c] - x[m, c]
+                                d2 += d * d
+                            if d2 < cut * cut:
+                                if count == cap:
+                                    cap *= 2
+                                    ci = _grow(ci, cap)
+                                    cj = _grow(cj, cap)
+                                ci[count] = k
+                                cj[count] = m
+                                count += 1
+    for k in range(n):
+        if not large[k]:
+            continue
+        for m in range(n):
+            if m == k or (large[m] and m < k):
+                continue
+            cut = rad[k] + rad[m] + skin
+            d2 = 0.0
+            for c in range(3):
+                d = x[k, c] - x[m, c]
+                d2 += d * d
+            if d2 < cut * cut:
+                if count == cap:
+                    cap *= 2
+                    ci = _grow(ci, cap)
+                    cj = _grow(cj, cap)
+                ci[count] = min(k, m)
+                cj[count] = max(k, m)
+                count += 1
+    keys = ci[:count] * n + cj[:count]
+    idx = np.argsort(keys)
+    return ci[:count][idx].copy(), cj[:count][idx].copy()
+
+
+@njit(cache=True)
+def _grow(a, cap):
+    out = np.empty(cap, a.dtype)
+    out[: a.shape[0]] = a
+    return out
+
+
+@njit(cache=True)
+def carry_history(old_i, old_j, old_xi, new_i, new_j, n):
+    """Shear history of the new pair list, copied from the old one where a pair persists."""
+    out = np.zeros((new_i.shape[0], 3))
+    a = 0
+    for b in range(new_i.shape[0]):
+        key = new_i[b] * n + new_j[b]
+        while a < old_i.shape[0] and old_i[a] * n + old_j[a] < key:
+            a += 1
+        if a < old_i.shape[0] and old_i[a] * n + old_j[a] == key:
+            for c in range(3):
+                out[b, c] = old_xi[a, c]
+    return out
+
+
+@njit(cache=True)
+def build_csr(pi, pj, n):
+    """Per-body index of pairs: body k's pairs are ``csr_pair[csr_off[k]:csr_off[k+1]]``."""
+    counts = np.zeros(n + 1, np.int64)
+    for p in range(pi.shape[0]):
+        counts[pi[p] + 1] += 1
+        counts[pj[p] + 1] += 1
+    for k in range(n):
+        counts[k + 1] += counts[k]
+    off = counts.copy()
+    fill = counts[:-1].copy()
+    pair = np.empty(2 * pi.shape[0], np.int64)
+    side = np.empty(2 * pi.shape[0], np.int8)
+    for p in range(pi.shape[0]):
+        a = pi[p]
+        pair[fill[a]] = p
+        side[fill[a]] = 0
+        fill[a] += 1
+        b = pj[p]
+        pair[fill[b]] = p
+        side[fill[b]] = 1
+        fill[b] += 1
+    return off, pair, side

@@ -1,0 +1,411 @@
+"""The Numba backend: the :class:`~granfail.Simulator` interface over the compiled kernels."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+import numba
+import numpy as np
+
+from ...errors import ConfigError, NumericalBlowUpError
+from ...physics import INERTIA_FACTOR, damping_beta, effective_shear_modulus, effective_youngs_modulus
+from ...scene import Bodies, CylinderWall, ExternalForce, PlaneWall, Scene
+from ...simulator import Simulator, SimulatorOptions
+from ...snapshot import ContactSet, Snapshot
+from . import kernels as K
+
+_ERROR_NAMES = {K.ERR_NONFINITE: "force (non-finite)", K.ERR_OVERLAP: "overlap",
+                K.ERR_COINCIDENT: "coincident centres", K.ERR_THROUGH_WALL: "position (through a wall)"}
+
+# Arrays that make up the state; save_state copies them, restore_state puts them back.
+_BODY_ARRAYS = ("x", "v", "w", "f", "tq", "x_ref", "rad", "mass", "mat", "kind", "ext0", "extrate", "ext_t0",
+                "wxi", "wfn", "wft", "wdelta", "wslide")
+_PAIR_ARRAYS = ("pi", "pj", "pxi", "pfn", "pft", "pdelta", "pslide", "ptor_i", "ptor_j",
+                "csr_off", "csr_pair", "csr_side")
+
+
+#: Default thread count is 1 below this many bodies (measured: a parallel step costs ~10 us of
+#: thread start-up on a quiet machine and milliseconds on a loaded one).
+SERIAL_BELOW = 1000
+
+
+class NumbaSimulator(Simulator):
+    """Native DEM engine compiled with Numba (the default backend, registered as ``"numba"``).
+
+    Float64 throughout. See :mod:`granfail.backends.numba.kernels` for the contact model and the
+    parallel scheme (bit-identical results for any thread count).
+    """
+
+    backend_name = "numba"
+
+    def __init__(self, scene: Scene, options: SimulatorOptions) -> None:
+        super().__init__(scene, options)
+        self._material_names = list(scene.materials)
+        self._mat_index = {name: k for k, name in enumerate(self._material_names)}
+        self._build_tables(scene)
+        self._walls = list(scene.walls)
+        self._setup_walls()
+        self._gravity = np.array(scene.gravity, dtype=float)
+        self._step = 0
+        self._names: dict[str, int] = {}
+        self._init_bodies(scene.bodies)
+        for force in scene.external_forces:
+            self.set_external_force(force, _recompute=False)
+        self._rebuild()
+        self._forces(shear_update=False)
+
+    # -------------------------------------------------------------------------- construction
+    def _build_tables(self, scene: Scene) -> None:
+        n = len(self._material_names)
+        self._yeff = np.zeros((n, n))
+        self._geff = np.zeros((n, n))
+        self._beta = np.zeros((n, n))
+        self._mu = np.zeros((n, n))
+        self._defined = np.zeros((n, n), bool)
+        for (a, b), props in scene.pairs.items():
+            ma, mb = scene.materials[a], scene.materials[b]
+            ia, ib = self._mat_index[a], self._mat_index[b]
+            y = effective_youngs_modulus(ma.youngs_modulus, ma.poisson_ratio, mb.youngs_modulus, mb.poisson_ratio)
+            g = effective_shear_modulus(ma.youngs_modulus, ma.poisson_ratio, mb.youngs_modulus, mb.poisson_ratio)
+            for p, q in ((ia, ib), (ib, ia)):
+                self._yeff[p, q] = y
+                self._geff[p, q] = g
+                self._beta[p, q] = damping_beta(props.restitution)
+                self._mu[p, q] = props.friction
+                self._defined[p, q] = True
+        # Friction history only where some pair has friction (the scene says what it needs).
+        self._friction = bool(np.any(self._mu > 0.0))
+        self._density = np.array([scene.materials[m].density for m in self._material_names])
+
+    def _setup_walls(self) -> None:
+        nw = len(self._walls)
+        self._wall_type = np.zeros(nw, np.int64)
+        self._wall_p = np.zeros((nw, 3))
+        self._wall_n = np.zeros((nw, 3))
+        self._wall_r = np.zeros(nw)
+        self._wall_mat = np.zeros(nw, np.int64)
+        for k, wall in enumerate(self._walls):
+            self._wall_mat[k] = self._mat_index[wall.material]
+            if isinstance(wall, PlaneWall):
+                self._wall_type[k] = K.WALL_PLANE
+                self._wall_p[k] = wall.point
+                self._wall_n[k] = wall.normal
+            elif isinstance(wall, CylinderWall):
+                self._wall_type[k] = K.WALL_CYLINDER
+                self._wall_p[k, :2] = wall.center
+                self._wall_r[k] = wall.radius
+            else:  # pragma: no cover - Scene validation prevents this
+                raise ConfigError(f"wall type {type(wall).__name__} is not supported by the numba backend")
+
+    def _init_bodies(self, bodies: Bodies) -> None:
+        n = len(bodies)
+        nw = len(self._walls)
+        self.x = np.ascontiguousarray(bodies.positions, dtype=float).copy()
+        self.v = np.ascontiguousarray(bodies.velocities, dtype=float).copy()
+        self.w = np.ascontiguousarray(bodies.angular_velocities, dtype=float).copy()
+        self.f = np.zeros((n, 3))
+        self.tq = np.zeros((n, 3))
+        self.x_ref = self.x.copy()
+        self.rad = np.array(bodies.radii, dtype=float)
+        self.mat = np.array([self._mat_index[m] for m in bodies.materials], dtype=np.int64)
+        self.mass = self._density[self.mat] * 4.0 / 3.0 * np.pi * self.rad ** 3
+        self.kind = np.array(bodies.kinds, dtype=np.int8)
+        self.ext0 = np.zeros((n, 3))
+        self.extrate = np.zeros((n, 3))
+        self.ext_t0 = np.full(n, np.nan)
+        self.wxi = np.zeros((n, nw, 3))
+        self.wfn = np.zeros((n, nw, 3))
+        self.wft = np.zeros((n, nw, 3))
+        self.wdelta = np.zeros((n, nw))
+        self.wslide = np.zeros((n, nw), bool)
+        self._names = dict(bodies.names)
+        self._external: dict[str, ExternalForce] = {}
+        self.pi = np.zeros(0, np.int64)
+        self.pj = np.zeros(0, np.int64)
+        self.pxi = np.zeros((0, 3))
+        self._derive()
+
+    def _derive(self) -> None:
+        """Arrays that follow from the state (not saved)."""
+        self.inv_mass = 1.0 / self.mass
+        self.inv_inertia = 1.0 / (INERTIA_FACTOR * self.mass * self.rad ** 2)
+        n = self.x.shape[0]
+        self.err = np.zeros(n, np.int64)
+        self.errval = np.zeros(n)
+        small = self.rad[~self._large_mask()] if n else self.rad
+        self._skin = self.options.skin if self.options.skin is not None else (
+            0.2 * float(small.min()) if n else 0.0)
+
+    def _large_mask(self) -> np.ndarray:
+        # Bodies more than twice the smallest radius are kept out of the cell grid.
+        if self.rad.size == 0:
+            return np.zeros(0, bool)
+        return self.rad > 2.0 * self.rad.min()
+
+    # ------------------------------------------------------------------------ neighbour list
+    def _rebuild(self) -> None:
+        n = self.x.shape[0]
+        new_i, new_j = K.build_pairs(self.x, self.rad, self._large_mask(), float(self._skin))
+        self.pxi = K.carry_history(self.pi, self.pj, self.pxi, new_i, new_j, n)
+        self.pi, self.pj = new_i, new_j
+        m = new_i.shape[0]
+        self.pfn = np.zeros((m, 3))
+        self.pft = np.zeros((m, 3))
+        self.pdelta = np.zeros(m)
+        self.pslide = np.zeros(m, bool)
+        self.ptor_i = np.zeros((m, 3))
+        self.ptor_j = np.zeros((m, 3))
+        self.csr_off, self.csr_pair, self.csr_side = K.build_csr(new_i, new_j, n)
+        self.x_ref = self.x.copy()
+        self.rebuilds = getattr(self, "rebuilds", 0) + 1
+
+    def _forces(self, shear_update: bool) -> None:
+        """Recompute forces at the current state (after creation or a change of bodies)."""
+        self._set_threads()
+        K.compute_forces(self.x, self.v, self.w, self.rad, self.mass, self.mat, self.ext0, self.extrate,
+                         self.ext_t0, self._gravity, self.time, self.options.dt,
+                         self.pi, self.pj, self.pxi, self.pfn, self.pft, self.pdelta, self.pslide,
+                         self.ptor_i, self.ptor_j, self.csr_off, self.csr_pair, self.csr_side,
+                         self._wall_type, self._wall_p, self._wall_n, self._wall_r, self._wall_mat,
+                         self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
+                         self._yeff, self._geff, self._beta, self._mu, self._friction, shear_update,
+                         self.options.max_overlap_fraction, self.f, self.tq, self.err, self.errval)
+        self._raise_if_error()
+
+    def _set_threads(self) -> None:
+        numba.set_num_threads(self.threads)
+
+    @property
+    def threads(self) -> int:
+        """Worker threads in use: ``options.threads``, or by default one thread for small scenes
+        (below ``SERIAL_BELOW`` bodies the cost of starting parallel loops outweighs the gain)."""
+        available = numba.config.NUMBA_NUM_THREADS
+        if self.options.threads is not None:
+            return min(self.options.threads, available)
+        return 1 if self.n_bodies < SERIAL_BELOW else available
+
+    # ------------------------------------------------------------------------------ running
+    @property
+    def time(self) -> float:
+        return self._step * self.options.dt
+
+    @property
+    def step_count(self) -> int:
+        return self._step
+
+    @property
+    def n_bodies(self) -> int:
+        return int(self.x.shape[0])
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` steps (raises :class:`NumericalBlowUpError` on a blow-up)."""
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+            raise ConfigError(f"number of steps {n!r} must be a non-negative integer")
+        if self.n_bodies == 0:
+            self._step += int(n)
+            return
+        self._set_threads()
+        remaining = int(n)
+        half_sq = (0.5 * self._skin) ** 2
+        just_rebuilt = False
+        while remaining > 0:
+            chunk = min(remaining, self.options.chunk_steps)
+            before = self.save_state()
+            taken, status = K.run_chunk(
+                chunk, self._step, self.options.dt, half_sq,
+                self.x, self.v, self.w, self.f, self.tq, self.x_ref, self.rad, self.mass, self.inv_mass,
+                self.inv_inertia, self.mat, self.ext0, self.extrate, self.ext_t0, self._gravity,
+                self.pi, self.pj, self.pxi, self.pfn, self.pft, self.pdelta, self.pslide, self.ptor_i,
+                self.ptor_j, self.csr_off, self.csr_pair, self.csr_side,
+                self._wall_type, self._wall_p, self._wall_n, self._wall_r, self._wall_mat,
+                self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
+                self._yeff, self._geff, self._beta, self._mu, self._friction,
+                self.options.max_overlap_fraction, self.err, self.errval)
+            self._step += int(taken)
+            remaining -= int(taken)
+            if status == K.STATUS_REBUILD:
+                if taken == 0 and just_rebuilt:
+                    self._raise_too_fast(before)
+                self._rebuild()
+                just_rebuilt = True
+            elif status == K.STATUS_ERROR:
+                self._raise_if_error(before)
+            else:
+                just_rebuilt = False
+
+    def _raise_too_fast(self, state: dict[str, Any]) -> None:
+        """A body would move more than half the skin in one step right after a rebuild: the
+        neighbour list cannot be kept valid, so contacts would be missed."""
+        hdt = 0.5 * self.options.dt
+        move = np.linalg.norm(self.options.dt * (self.v + hdt * self.f * self.inv_mass[:, None]), axis=1)
+        k = int(np.argmax(move))
+        raise NumericalBlowUpError(
+            f"numerical blow-up at step {self._step} (t = {self.time:.6g} s), body {k} "
+            f"({self._kind_name(k)}): displacement per step: it would move {move[k]:.3g} m in one step, more "
+            f"than half the neighbour skin ({0.5 * self._skin:.3g} m); its speed is "
+            f"{np.linalg.norm(self.v[k]):.3g} m/s. Reduce dt or increase the skin. "
+            "The state at the start of the failing chunk is attached as .state.",
+            step=self._step, body=k, quantity="displacement per step", value=float(move[k]), state=state)
+
+    def _raise_if_error(self, state: dict[str, Any] | None = None) -> None:
+        bad = np.flatnonzero(self.err)
+        if bad.size == 0:
+            return
+        k = int(bad[0])
+        code = int(self.err[k])
+        quantity = _ERROR_NAMES.get(code, "unknown")
+        value = float(self.errval[k])
+        detail = {
+            K.ERR_OVERLAP: f"a contact overlap reached {value:.3g} x the smaller radius (allowed: "
+                           f"{self.options.max_overlap_fraction:g}); the time step is probably too large "
+                           "or the stiffness too low for the loading",
+            K.ERR_COINCIDENT: "two body centres coincide, so the contact has no normal direction",
+            K.ERR_THROUGH_WALL: f"its centre crossed a wall (signed distance {value:.3g} m)",
+            K.ERR_NONFINITE: "a force became non-finite (NaN or inf)",
+        }.get(code, "")
+        raise NumericalBlowUpError(
+            f"numerical blow-up at step {self._step} (t = {self.time:.6g} s), body {k} "
+            f"({self._kind_name(k)} at {tuple(np.round(self.x[k], 6))}): {quantity}: {detail}. "
+            "The state at the start of the failing chunk is attached as .state.",
+            step=self._step, body=k, quantity=quantity, value=value, state=state)
+
+    def _kind_name(self, k: int) -> str:
+        from ...snapshot import KIND_NAMES
+
+        names = [name for name, idx in self._names.items() if idx == k]
+        return names[0] if names else KIND_NAMES[int(self.kind[k])]
+
+    # ------------------------------------------------------------------------------ reading
+    def snapshot(self, contacts: bool = True) -> Snapshot:
+        n = self.n_bodies
+        ext = np.zeros((n, 3))
+        active = ~np.isnan(self.ext_t0)
+        if np.any(active):
+            ramp = np.maximum(self.time - self.ext_t0[active], 0.0)[:, None]
+            ext[active] = self.ext0[active] + self.extrate[active] * ramp
+        nw = len(self._walls)
+        if contacts:
+            touching = self.pdelta > 0.0
+            pairs = ContactSet(self.pi[touching].copy(), self.pj[touching].copy(), self.pfn[touching].copy(),
+                               self.pft[touching].copy(), self.pdelta[touching].copy(),
+                               self.pslide[touching].copy())
+            kk, ww = np.nonzero(self.wdelta > 0.0)
+            walls = ContactSet(kk.astype(np.int64), ww.astype(np.int64), self.wfn[kk, ww].copy(),
+                               self.wft[kk, ww].copy(), self.wdelta[kk, ww].copy(), self.wslide[kk, ww].copy())
+        else:
+            pairs = ContactSet.empty()
+            walls = ContactSet.empty()
+        wall_forces = -(self.wfn + self.wft).sum(axis=0) if n else np.zeros((nw, 3))
+        return Snapshot(time=self.time, step=self._step, positions=self.x.copy(), velocities=self.v.copy(),
+                        angular_velocities=self.w.copy(), radii=self.rad.copy(), masses=self.mass.copy(),
+                        kinds=self.kind.copy(), names=dict(self._names), contacts=pairs, wall_contacts=walls,
+                        wall_names=tuple(w.name for w in self._walls), wall_forces=wall_forces,
+                        external_forces=ext, gravity=self._gravity.copy())
+
+    def save_state(self) -> dict[str, Any]:
+        state: dict[str, Any] = {name: getattr(self, name).copy() for name in _BODY_ARRAYS + _PAIR_ARRAYS}
+        state.update(backend=self.backend_name, step=self._step, dt=self.options.dt,
+                     materials=list(self._material_names), names=dict(self._names),
+                     rebuilds=self.rebuilds, skin=self._skin,
+                     external={k: (list(f.constant), list(f.rate), f.start_time) for k, f in self._external.items()})
+        return state
+
+    def restore_state(self, state: Mapping[str, Any]) -> None:
+        if state.get("backend") != self.backend_name:
+            raise ConfigError(f"state from backend {state.get('backend')!r} cannot be restored into "
+                              f"{self.backend_name!r} (exchange scenes instead: current_scene())")
+        if list(state["materials"]) != self._material_names:
+            raise ConfigError(f"state materials {list(state['materials'])} differ from this simulator's "
+                              f"{self._material_names}")
+        if float(state["dt"]) != self.options.dt:
+            raise ConfigError(f"state was taken with dt = {float(state['dt'])!r}, this simulator uses "
+                              f"dt = {self.options.dt!r}; bit-for-bit continuation needs the same dt")
+        for name in _BODY_ARRAYS + _PAIR_ARRAYS:
+            setattr(self, name, np.array(state[name], copy=True))
+        self._step = int(state["step"])
+        self._names = {str(k): int(v) for k, v in dict(state["names"]).items()}
+        self.rebuilds = int(state["rebuilds"])
+        self._external = {k: ExternalForce(k, tuple(c), tuple(r), float(t0))
+                          for k, (c, r, t0) in dict(state.get("external", {})).items()}
+        self._derive()
+        self._skin = float(state["skin"])
+
+    # ---------------------------------------------------------------------- changing bodies
+    def add_bodies(self, bodies: Bodies) -> np.ndarray:
+        """Insert bodies; validated against the current scene (materials, pairs, walls, overlaps)."""
+        self.current_scene().with_bodies(bodies)  # full validation before touching the state
+        n0 = self.n_bodies
+        n = len(bodies)
+        nw = len(self._walls)
+        clash = set(bodies.names) & set(self._names)
+        if clash:
+            raise ConfigError(f"body names already used: {sorted(clash)}")
+        mat = np.array([self._mat_index[m] for m in bodies.materials], dtype=np.int64)
+        rad = np.array(bodies.radii, dtype=float)
+        self.x = np.vstack([self.x, bodies.positions])
+        self.v = np.vstack([self.v, bodies.velocities])
+        self.w = np.vstack([self.w, bodies.angular_velocities])
+        self.f = np.vstack([self.f, np.zeros((n, 3))])
+        self.tq = np.vstack([self.tq, np.zeros((n, 3))])
+        self.x_ref = np.vstack([self.x_ref, bodies.positions])
+        self.rad = np.concatenate([self.rad, rad])
+        self.mat = np.concatenate([self.mat, mat])
+        self.mass = np.concatenate([self.mass, self._density[mat] * 4.0 / 3.0 * np.pi * rad ** 3])
+        self.kind = np.concatenate([self.kind, bodies.kinds]).astype(np.int8)
+        self.ext0 = np.vstack([self.ext0, np.zeros((n, 3))])
+        self.extrate = np.vstack([self.extrate, np.zeros((n, 3))])
+        self.ext_t0 = np.concatenate([self.ext_t0, np.full(n, np.nan)])
+        self.wxi = np.concatenate([self.wxi, np.zeros((n, nw, 3))])
+        self.wfn = np.concatenate([self.wfn, np.zeros((n, nw, 3))])
+        self.wft = np.concatenate([self.wft, np.zeros((n, nw, 3))])
+        self.wdelta = np.concatenate([self.wdelta, np.zeros((n, nw))])
+        self.wslide = np.concatenate([self.wslide, np.zeros((n, nw), bool)])
+        self._names.update({k: v + n0 for k, v in bodies.names.items()})
+        self._derive()
+        self._rebuild()
+        self._forces(shear_update=False)
+        return np.arange(n0, n0 + n)
+
+    def remove_bodies(self, indices: np.ndarray) -> None:
+        """Delete bodies; the others keep their order, their contact history is kept."""
+        idx = np.unique(np.asarray(indices, dtype=np.int64))
+        n = self.n_bodies
+        if idx.size and (idx[0] < 0 or idx[-1] >= n):
+            raise ConfigError(f"body index {int(idx[0] if idx[0] < 0 else idx[-1])} is outside 0..{n - 1}")
+        keep = np.ones(n, bool)
+        keep[idx] = False
+        new_index = np.cumsum(keep) - 1
+        pair_keep = keep[self.pi] & keep[self.pj]
+        self.pi = new_index[self.pi[pair_keep]]
+        self.pj = new_index[self.pj[pair_keep]]
+        self.pxi = self.pxi[pair_keep]
+        for name in _BODY_ARRAYS:
+            setattr(self, name, getattr(self, name)[keep].copy())
+        self._names = {k: int(new_index[v]) for k, v in self._names.items() if keep[v]}
+        self._external = {k: f for k, f in self._external.items() if k in self._names}
+        self._derive()
+        self._rebuild()
+        if self.n_bodies:
+            self._forces(shear_update=False)
+
+    def set_external_force(self, force: ExternalForce, _recompute: bool = True) -> None:
+        if force.body not in self._names:
+            raise ConfigError(f"external force on body {force.body!r}: no body has that name; "
+                              f"named bodies: {sorted(self._names)}")
+        k = self._names[force.body]
+        self.ext0[k] = force.constant
+        self.extrate[k] = force.rate
+        self.ext_t0[k] = force.start_time
+        self._external[force.body] = force
+        if _recompute:
+            # the force of the current step changes; keep f consistent for the next half kick
+            self._forces(shear_update=False)
+
+    def current_scene(self) -> Scene:
+        s = self.initial_scene
+        inv = {v: k for k, v in self._names.items()}
+        bodies = Bodies(self.x.copy(), self.rad.copy(), tuple(self._material_names[m] for m in self.mat),
+                        self.v.copy(), self.w.copy(), self.kind.copy(), {inv[k]: k for k in inv})
+        return Scene(materials=list(s.materials.values()), pairs=dict(s.pairs), bodies=bodies, walls=s.walls,
+                     gravity=s.gravity, external_forces=list(self._external.values()), name=s.name)

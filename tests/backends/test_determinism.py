@@ -1,0 +1,71 @@
+"""Save/restore, snapshots and seeds: reproducibility to the last bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from granfail import ExternalForce, scenes
+from tests.helpers import make, small_column, soft_dt
+
+
+def _scene():
+    return small_column(n_side=4, layers=3)
+
+
+def test_save_restore_continues_bit_for_bit(backend):
+    sim = make(backend, _scene(), dt=soft_dt())
+    sim.step(1500)
+    state = sim.save_state()
+    sim.step(2500)
+    reference = sim.snapshot()
+    other = make(backend, _scene(), dt=soft_dt())
+    other.restore_state(state)
+    assert other.step_count == 1500
+    other.step(2500)
+    again = other.snapshot()
+    np.testing.assert_array_equal(reference.positions, again.positions)
+    np.testing.assert_array_equal(reference.velocities, again.velocities)
+    np.testing.assert_array_equal(reference.angular_velocities, again.angular_velocities)
+    np.testing.assert_array_equal(reference.contacts.tangential_force, again.contacts.tangential_force)
+
+
+def test_snapshots_do_not_change_the_trajectory(backend):
+    a = make(backend, _scene(), dt=soft_dt())
+    a.step(3000)
+    b = make(backend, _scene(), dt=soft_dt())
+    for _ in range(30):
+        b.step(100)
+        b.snapshot()
+    np.testing.assert_array_equal(a.snapshot().positions, b.snapshot().positions)
+
+
+def test_same_seed_same_run_and_thread_count_does_not_matter():
+    finals = []
+    for seed, threads in ((3, 1), (3, 2), (4, 1)):
+        sim = make("numba", small_column(n_side=4, layers=3, seed=seed), dt=soft_dt(), threads=threads)
+        sim.step(2000)
+        finals.append(sim.snapshot().positions)
+    np.testing.assert_array_equal(finals[0], finals[1])
+    assert not np.array_equal(finals[0], finals[2])
+
+
+def test_add_and_remove_bodies_keep_history_and_names():
+    scene, geom = scenes.pullout_column(youngs_scale=1e-3)
+    beads = scenes.lattice_beads(scene, geom, 0.05, seed=1)
+    sim = make("numba", scene, dt=soft_dt(1e7), impact_velocity=1.0)
+    idx = sim.add_bodies(beads)
+    assert list(idx) == list(range(1, 1 + len(beads)))
+    sim.step(2000)
+    snap = sim.snapshot()
+    assert snap.index_of("intruder") == 0
+    top = np.argsort(snap.positions[:, 2])[-5:]
+    sim.remove_bodies(top)
+    assert sim.n_bodies == snap.n_bodies - 5
+    assert sim.snapshot().index_of("intruder") == 0
+    m = scene.body_mass("intruder")
+    sim.set_external_force(ExternalForce("intruder", constant=(0, 0, m * 9.81), rate=(0, 0, 1.0),
+                                         start_time=sim.time))
+    t0 = sim.time
+    sim.step(100)
+    assert sim.snapshot().external_forces[0, 2] == pytest.approx(m * 9.81 + 1.0 * (sim.time - t0), rel=1e-12)
