@@ -198,8 +198,8 @@ class Simulator(abc.ABC):
 
     # ------------------------------------------------------------------------------- creation
     @staticmethod
-    def create(backend: str, scene: Scene, options: SimulatorOptions | Mapping[str, Any] | None = None,
-               **option_kwargs: Any) -> "Simulator":
+    def create(backend: str, scene: Scene, options: SimulatorOptions | Mapping[str, Any] | None = None, *,
+               backend_options: Mapping[str, Any] | None = None, **option_kwargs: Any) -> "Simulator":
         """Create a simulator of ``scene`` on the named backend.
 
         Parameters
@@ -208,6 +208,9 @@ class Simulator(abc.ABC):
             A registered backend name (see :func:`available_backends`).
         scene : Scene
         options : SimulatorOptions or mapping, optional
+        backend_options : mapping, optional
+            Settings that only this backend understands, passed to its constructor as keyword
+            arguments (e.g. ``{"config": {"binary": "/opt/liggghts", "ranks": 4}}`` for LIGGGHTS).
         **option_kwargs
             Individual options overriding those in ``options``.
         """
@@ -224,7 +227,13 @@ class Simulator(abc.ABC):
             if unknown:
                 raise ConfigError(f"unknown simulator option {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}")
             opts = opts.replace(**option_kwargs)
-        return cls(scene, opts)
+        extra = dict(backend_options or {})
+        try:
+            return cls(scene, opts, **extra)
+        except TypeError as exc:
+            if extra and "unexpected keyword" in str(exc):
+                raise ConfigError(f"backend {backend!r} does not take the option(s) {sorted(extra)}: {exc}") from None
+            raise
 
     @staticmethod
     def check_stability(scene: Scene, options: SimulatorOptions) -> StabilityReport:

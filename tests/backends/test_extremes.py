@@ -15,6 +15,10 @@ from tests.helpers import NU_GLASS, R, RHO, make, sphere_on_floor, two_spheres
 
 @pytest.mark.parametrize("restitution", [0.0, 1e-3])
 def test_restitution_near_zero(backend, restitution):
+    if backend == "liggghts":
+        with pytest.raises(ConfigError, match="0.05"):
+            make(backend, two_spheres(0.5, restitution), dt=1e-8, impact_velocity=1.0)
+        return
     sim = make(backend, two_spheres(0.5, restitution), dt=1e-8, impact_velocity=1.0)
     sim.step(30000)
     v = sim.snapshot().velocities[:, 0]
@@ -24,6 +28,9 @@ def test_restitution_near_zero(backend, restitution):
 
 
 def test_frictionless_sphere_slides_forever(backend):
+    if backend == "liggghts":
+        pytest.xfail("LIGGGHTS 3.8 applies uncapped tangential damping to a mu = 0 contact in the set-up "
+                     "of a run (speed 0.5 -> 0.4995 m/s); see docs/liggghts.md")
     sim = make(backend, sphere_on_floor(friction=0.0, velocity=(0.5, 0.0, 0.0)), dt=2e-7)
     sim.step(20000)
     snap = sim.snapshot()

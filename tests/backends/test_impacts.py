@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from granfail import ConfigError
 from granfail import physics as P
 from tests.helpers import NU_GLASS, R, RHO, Y_GLASS, make, sphere_on_floor, two_spheres
 
@@ -37,6 +38,11 @@ def _collide(backend: str, restitution: float, sample: int = 20):
 
 @pytest.mark.parametrize("restitution", [0.05, 0.3, 0.6, 0.9])
 def test_head_on_restitution(backend, restitution):
+    if backend == "liggghts" and restitution <= 0.05:
+        # LIGGGHTS 3.8 refuses e <= 0.05; the backend says so before starting the program
+        with pytest.raises(ConfigError, match="0.05"):
+            make(backend, two_spheres(SPEED, restitution), dt=DT, impact_velocity=2 * SPEED)
+        return
     snap, _, _ = _collide(backend, restitution, sample=200)
     v = snap.velocities[:, 0]
     measured = (v[1] - v[0]) / (2 * SPEED)

@@ -18,6 +18,7 @@ removals keep the order), so indices and ids map one to one.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import shutil
 import tempfile
@@ -70,8 +71,15 @@ class LiggghtsSimulator(Simulator):
 
     backend_name = "liggghts"
 
-    def __init__(self, scene: Scene, options: SimulatorOptions, *, config: LiggghtsConfig | None = None) -> None:
+    def __init__(self, scene: Scene, options: SimulatorOptions, *,
+                 config: LiggghtsConfig | Mapping[str, Any] | None = None) -> None:
         super().__init__(scene, options)
+        if isinstance(config, Mapping):
+            allowed = {f.name for f in dataclasses.fields(LiggghtsConfig)}
+            unknown = sorted(set(config) - allowed)
+            if unknown:
+                raise ConfigError(f"unknown LIGGGHTS option {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}")
+            config = dataclasses.replace(LiggghtsConfig.from_env(), **config)
         self.config = LiggghtsConfig.from_env() if config is None else config
         if not isinstance(self.config, LiggghtsConfig):
             raise ConfigError(f"config must be a LiggghtsConfig, got {type(self.config).__name__}")
