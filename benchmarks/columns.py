@@ -36,10 +36,13 @@ def prepare(name: str, column_diameter: float, n_target: int, *, seed: int = 0, 
                    beads.velocities[order], beads.angular_velocities[order], beads.kinds[order], {})
     dt_soft = DT_REFERENCE * np.sqrt(1e3)
     sim = Simulator.create("numba", scene.with_bodies(beads), dt=dt_soft)
-    for _ in range(200):
+    for k in range(200):
         sim.step(2000)
-        v = np.abs(sim.snapshot(contacts=False).velocities).max()
-        if v < 2e-3:
+        # the median speed: a few beads rolling freely on the floor never stop in this model
+        v = float(np.median(np.linalg.norm(sim.snapshot(contacts=False).velocities, axis=1)))
+        if verbose and k % 10 == 0:
+            print(f"  settling t = {sim.time:.3f} s, median speed {v:.2e} m/s", flush=True)
+        if v < 1e-3:
             break
     snap = sim.snapshot(contacts=False)
     above = np.flatnonzero((snap.positions[:, 2] > height) & (snap.kinds == 0))
@@ -52,6 +55,8 @@ def prepare(name: str, column_diameter: float, n_target: int, *, seed: int = 0, 
         sim = Simulator.create("numba", stiff.replace(bodies=_at_rest(stiff.bodies)), dt=dt)
         sim.step(int(4e-3 / dt))
         current = sim.current_scene()
+        if verbose:
+            print(f"  stiffness x{scale:g}: {int(4e-3 / dt)} steps, t = {time.perf_counter() - t0:.0f} s", flush=True)
     bodies = current.bodies
     DATA.mkdir(exist_ok=True)
     path = DATA / f"{name}.npz"

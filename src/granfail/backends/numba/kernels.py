@@ -33,6 +33,7 @@ ERR_NONFINITE = 1
 ERR_OVERLAP = 2
 ERR_COINCIDENT = 3
 ERR_THROUGH_WALL = 4
+FLAG_REBUILD = -1  # not an error: the next drift leaves the neighbour list's validity region
 
 WALL_PLANE = 0
 WALL_CYLINDER = 1
@@ -40,11 +41,12 @@ WALL_CYLINDER = 1
 
 @njit(cache=True, inline="always")
 def _contact(enx, eny, enz, r, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, yeff, geff, beta, mu,
-             friction, shear_update, dt, xi):
-    """Hertz-Mindlin force of one contact; updates the shear history ``xi`` in place.
+             friction, shear_update, dt, xi0, xi1, xi2):
+    """Hertz-Mindlin force of one contact.
 
-    ``ws`` is ``cri * omega_i + crj * omega_j``. Returns the normal force magnitude, the
-    tangential force vector on body i and the sliding flag.
+    ``ws`` is ``cri * omega_i + crj * omega_j``; ``xi`` is the shear history. Returns the normal
+    force magnitude, the tangential force vector on body i, the sliding flag and the updated
+    shear history (scalars throughout: no array views in the hot loop).
     """
     sqrtval = math.sqrt(reff * delta)
     sn = 2.0 * yeff * sqrtval
@@ -53,7 +55,7 @@ def _contact(enx, eny, enz, r, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, 
     vn = vrx * enx + vry * eny + vrz * enz
     fn = kn * delta - gamman * vn
     if not friction:
-        return fn, 0.0, 0.0, 0.0, False
+        return fn, 0.0, 0.0, 0.0, False, 0.0, 0.0, 0.0
     st = 8.0 * geff * sqrtval
     kt = st
     gammat = -2.0 * SQRT_FIVE_SIXTHS * beta * math.sqrt(st * meff)
@@ -69,17 +71,17 @@ def _contact(enx, eny, enz, r, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, 
     vtr2 = vry - vn * eny - (dx * wr3 - dz * wr1)
     vtr3 = vrz - vn * enz - (dy * wr1 - dx * wr2)
     if shear_update:
-        xi[0] += vtr1 * dt
-        xi[1] += vtr2 * dt
-        xi[2] += vtr3 * dt
-        rsht = xi[0] * enx + xi[1] * eny + xi[2] * enz
-        xi[0] -= rsht * enx
-        xi[1] -= rsht * eny
-        xi[2] -= rsht * enz
-    shrmag = math.sqrt(xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2])
-    ft1 = -kt * xi[0]
-    ft2 = -kt * xi[1]
-    ft3 = -kt * xi[2]
+        xi0 += vtr1 * dt
+        xi1 += vtr2 * dt
+        xi2 += vtr3 * dt
+        rsht = xi0 * enx + xi1 * eny + xi2 * enz
+        xi0 -= rsht * enx
+        xi1 -= rsht * eny
+        xi2 -= rsht * enz
+    shrmag = math.sqrt(xi0 * xi0 + xi1 * xi1 + xi2 * xi2)
+    ft1 = -kt * xi0
+    ft2 = -kt * xi1
+    ft3 = -kt * xi2
     ft_shear = kt * shrmag
     ft_friction = mu * abs(fn)
     sliding = False
@@ -90,9 +92,9 @@ def _contact(enx, eny, enz, r, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, 
             ft1 *= ratio
             ft2 *= ratio
             ft3 *= ratio
-            xi[0] = -ft1 / kt
-            xi[1] = -ft2 / kt
-            xi[2] = -ft3 / kt
+            xi0 = -ft1 / kt
+            xi1 = -ft2 / kt
+            xi2 = -ft3 / kt
         else:
             ft1 = 0.0
             ft2 = 0.0
@@ -101,7 +103,7 @@ def _contact(enx, eny, enz, r, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, 
         ft1 -= gammat * vtr1
         ft2 -= gammat * vtr2
         ft3 -= gammat * vtr3
-    return fn, ft1, ft2, ft3, sliding
+    return fn, ft1, ft2, ft3, sliding, xi0, xi1, xi2
 
 
 @njit(cache=True, parallel=True)
@@ -149,12 +151,13 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
         crj = rad[j] - 0.5 * delta
         a = mat[i]
         b = mat[j]
-        fn, ft1, ft2, ft3, sl = _contact(
+        fn, ft1, ft2, ft3, sl, pxi[p, 0], pxi[p, 1], pxi[p, 2] = _contact(
             enx, eny, enz, r, delta,
             v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
             cri * w[i, 0] + crj * w[j, 0], cri * w[i, 1] + crj * w[j, 1], cri * w[i, 2] + crj * w[j, 2],
             rad[i] * rad[j] / radsum, mass[i] * mass[j] / (mass[i] + mass[j]),
-            yeff[a, b], geff[a, b], beta[a, b], mu[a, b], friction, shear_update, dt, pxi[p])
+            yeff[a, b], geff[a, b], beta[a, b], mu[a, b], friction, shear_update, dt,
+            pxi[p, 0], pxi[p, 1], pxi[p, 2])
         pfn[p, 0] = fn * enx
         pfn[p, 1] = fn * eny
         pfn[p, 2] = fn * enz
@@ -256,10 +259,11 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
             cr = rad[k] - 0.5 * delta
             a = mat[k]
             b = wall_mat[wi]
-            fn, ft1, ft2, ft3, sl = _contact(
+            fn, ft1, ft2, ft3, sl, wxi[k, wi, 0], wxi[k, wi, 1], wxi[k, wi, 2] = _contact(
                 enx, eny, enz, dist, delta, v[k, 0], v[k, 1], v[k, 2],
                 cr * w[k, 0], cr * w[k, 1], cr * w[k, 2], rad[k], mass[k],
-                yeff[a, b], geff[a, b], beta[a, b], mu[a, b], friction, shear_update, dt, wxi[k, wi])
+                yeff[a, b], geff[a, b], beta[a, b], mu[a, b], friction, shear_update, dt,
+                wxi[k, wi, 0], wxi[k, wi, 1], wxi[k, wi, 2])
             wfn[k, wi, 0] = fn * enx
             wfn[k, wi, 1] = fn * eny
             wfn[k, wi, 2] = fn * enz
@@ -287,6 +291,16 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
         errval[k] = val
 
 
+@njit(cache=True, inline="always")
+def _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
+    """Would the next drift take body k more than half the skin from its position at the last
+    neighbour-list build?"""
+    px = x[k, 0] + dt * (v[k, 0] + hdt * f[k, 0] * inv_mass[k]) - x_ref[k, 0]
+    py = x[k, 1] + dt * (v[k, 1] + hdt * f[k, 1] * inv_mass[k]) - x_ref[k, 1]
+    pz = x[k, 2] + dt * (v[k, 2] + hdt * f[k, 2] * inv_mass[k]) - x_ref[k, 2]
+    return px * px + py * py + pz * pz > skin_half_sq
+
+
 @njit(cache=True, parallel=True)
 def run_chunk(nsteps, step0, dt, skin_half_sq,
               x, v, w, f, tq, x_ref, rad, mass, inv_mass, inv_inertia, mat,
@@ -302,18 +316,12 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
     """
     n = x.shape[0]
     hdt = 0.5 * dt
+    # The state may come from a rebuild or a restore: check the first drift here; later steps
+    # are checked in the kick loop, in parallel.
+    for k in range(n):
+        if _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
+            return 0, STATUS_REBUILD
     for s in range(nsteps):
-        # Would this step's drift leave the neighbour list's validity region?
-        rebuild = False
-        for k in range(n):
-            px = x[k, 0] + dt * (v[k, 0] + hdt * f[k, 0] * inv_mass[k]) - x_ref[k, 0]
-            py = x[k, 1] + dt * (v[k, 1] + hdt * f[k, 1] * inv_mass[k]) - x_ref[k, 1]
-            pz = x[k, 2] + dt * (v[k, 2] + hdt * f[k, 2] * inv_mass[k]) - x_ref[k, 2]
-            if px * px + py * py + pz * pz > skin_half_sq:
-                rebuild = True
-                break
-        if rebuild:
-            return s, STATUS_REBUILD
         for k in prange(n):
             for c in range(3):
                 v[k, c] += hdt * f[k, c] * inv_mass[k]
@@ -328,9 +336,17 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
             for c in range(3):
                 v[k, c] += hdt * f[k, c] * inv_mass[k]
                 w[k, c] += hdt * tq[k, c] * inv_inertia[k]
+            if err[k] == ERR_NONE and _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
+                err[k] = FLAG_REBUILD
+        rebuild = False
         for k in range(n):
             if err[k] != ERR_NONE:
-                return s + 1, STATUS_ERROR
+                if err[k] != FLAG_REBUILD:
+                    return s + 1, STATUS_ERROR
+                rebuild = True
+                err[k] = ERR_NONE
+        if rebuild:
+            return s + 1, STATUS_REBUILD
     return nsteps, STATUS_DONE
 
 
