@@ -51,3 +51,11 @@ class NumericalBlowUpError(GranfailError, FloatingPointError):
         self.quantity = quantity
         self.value = value
         self.state = state
+
+    def __reduce__(self):
+        # keyword-only arguments: picklable for process pools and Dask workers
+        return (_rebuild_blow_up, (str(self), self.step, self.body, self.quantity, self.value, self.state))
+
+
+def _rebuild_blow_up(message, step, body, quantity, value, state):
+    return NumericalBlowUpError(message, step=step, body=body, quantity=quantity, value=value, state=state)

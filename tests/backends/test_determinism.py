@@ -69,3 +69,31 @@ def test_add_and_remove_bodies_keep_history_and_names():
     t0 = sim.time
     sim.step(100)
     assert sim.snapshot().external_forces[0, 2] == pytest.approx(m * 9.81 + 1.0 * (sim.time - t0), rel=1e-12)
+
+
+def test_reapplying_the_same_external_force_changes_nothing():
+    scene, geom = scenes.pullout_column(youngs_scale=1e-3)
+    scene = scene.with_bodies(scenes.lattice_beads(scene, geom, 0.05, seed=1))
+    m = scene.body_mass("intruder")
+    force = ExternalForce("intruder", constant=(0, 0, m * 9.81), rate=(0, 0, 2.0), start_time=0.0)
+    runs = []
+    for reapply in (False, True):
+        sim = make("numba", scene, dt=soft_dt(1e7), impact_velocity=1.0)
+        sim.set_external_force(force)
+        sim.step(500)
+        if reapply:
+            sim.restore_state(sim.save_state())
+            sim.set_external_force(force)
+        sim.step(500)
+        runs.append(sim.snapshot().positions)
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_blow_up_error_pickles():
+    import pickle
+
+    from granfail import NumericalBlowUpError
+
+    err = NumericalBlowUpError("boom", step=3, body=1, quantity="overlap", value=0.3, state={"step": 2})
+    again = pickle.loads(pickle.dumps(err))
+    assert (str(again), again.step, again.body, again.quantity, again.state) == ("boom", 3, 1, "overlap", {"step": 2})

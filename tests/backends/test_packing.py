@@ -71,3 +71,18 @@ def test_skin_does_not_change_the_trajectory():
     assert rebuilds_small > 20 * rebuilds_large
     np.testing.assert_array_equal(a.positions, b.positions)
     np.testing.assert_array_equal(a.angular_velocities, b.angular_velocities)
+
+
+def test_snapshot_right_after_a_rebuild_keeps_the_contacts():
+    sim = make("numba", small_column(n_side=3, layers=3), dt=soft_dt(), skin=1e-5)
+    for _ in range(200):
+        before = sim.rebuilds
+        sim.step(7)
+        snap = sim.snapshot()
+        d = np.linalg.norm(snap.positions[snap.contacts.i] - snap.positions[snap.contacts.j], axis=1)
+        assert np.all(d < snap.radii[snap.contacts.i] + snap.radii[snap.contacts.j])
+        if sim.rebuilds > before:
+            tree = cKDTree(snap.positions)
+            pairs = tree.query_pairs(2 * snap.radii.max(), output_type="ndarray")
+            dd = np.linalg.norm(snap.positions[pairs[:, 0]] - snap.positions[pairs[:, 1]], axis=1)
+            assert len(snap.contacts) == int(np.sum(dd < 2 * snap.radii.max()))

@@ -461,17 +461,20 @@ def _grow(a, cap):
 
 
 @njit(cache=True)
-def carry_history(old_i, old_j, old_xi, new_i, new_j, n):
-    """Shear history of the new pair list, copied from the old one where a pair persists."""
-    out = np.zeros((new_i.shape[0], 3))
+def carry_pairs(old_i, old_j, old_data, new_i, new_j, n):
+    """Rows of ``old_data`` (per-pair history and results) for the new pair list, zero for new pairs.
+
+    Both lists are sorted by ``i * n + j``, so one merge pass finds the pairs that persist.
+    """
+    out = np.zeros((new_i.shape[0], old_data.shape[1]))
     a = 0
     for b in range(new_i.shape[0]):
         key = new_i[b] * n + new_j[b]
         while a < old_i.shape[0] and old_i[a] * n + old_j[a] < key:
             a += 1
         if a < old_i.shape[0] and old_i[a] * n + old_j[a] == key:
-            for c in range(3):
-                out[b, c] = old_xi[a, c]
+            for c in range(old_data.shape[1]):
+                out[b, c] = old_data[a, c]
     return out
 
 

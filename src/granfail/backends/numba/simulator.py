@@ -146,16 +146,28 @@ class NumbaSimulator(Simulator):
     # ------------------------------------------------------------------------ neighbour list
     def _rebuild(self) -> None:
         n = self.x.shape[0]
+        if not np.all(np.isfinite(self.x)):
+            k = int(np.flatnonzero(~np.isfinite(self.x).all(axis=1))[0])
+            raise NumericalBlowUpError(f"numerical blow-up at step {self._step}: body {k} has a non-finite "
+                                       f"position {tuple(self.x[k])}", step=self._step, body=k,
+                                       quantity="position", value=float(np.sum(self.x[k])))
         new_i, new_j = K.build_pairs(self.x, self.rad, self._large_mask(), float(self._skin))
-        self.pxi = K.carry_history(self.pi, self.pj, self.pxi, new_i, new_j, n)
+        # History and the last per-contact results move with their pair: a touching pair is always
+        # in the new list, so a snapshot taken right after a rebuild still shows every contact.
+        if self.pi.shape[0]:
+            old = np.hstack([self.pxi, self.pfn, self.pft, self.ptor_i, self.ptor_j,
+                             self.pdelta[:, None], self.pslide[:, None].astype(float)])
+        else:
+            old = np.zeros((0, 17))
+        data = K.carry_pairs(self.pi, self.pj, old, new_i, new_j, n)
         self.pi, self.pj = new_i, new_j
-        m = new_i.shape[0]
-        self.pfn = np.zeros((m, 3))
-        self.pft = np.zeros((m, 3))
-        self.pdelta = np.zeros(m)
-        self.pslide = np.zeros(m, bool)
-        self.ptor_i = np.zeros((m, 3))
-        self.ptor_j = np.zeros((m, 3))
+        self.pxi = np.ascontiguousarray(data[:, 0:3])
+        self.pfn = np.ascontiguousarray(data[:, 3:6])
+        self.pft = np.ascontiguousarray(data[:, 6:9])
+        self.ptor_i = np.ascontiguousarray(data[:, 9:12])
+        self.ptor_j = np.ascontiguousarray(data[:, 12:15])
+        self.pdelta = np.ascontiguousarray(data[:, 15])
+        self.pslide = data[:, 16] != 0.0
         self.csr_off, self.csr_pair, self.csr_side = K.build_csr(new_i, new_j, n)
         self.x_ref = self.x.copy()
         self.rebuilds = getattr(self, "rebuilds", 0) + 1
@@ -334,7 +346,9 @@ class NumbaSimulator(Simulator):
     # ---------------------------------------------------------------------- changing bodies
     def add_bodies(self, bodies: Bodies) -> np.ndarray:
         """Insert bodies; validated against the current scene (materials, pairs, walls, overlaps)."""
-        self.current_scene().with_bodies(bodies)  # full validation before touching the state
+        # full validation, and the stable time step of the scene with the new bodies in it,
+        # before touching the state
+        self.check_stability(self.current_scene().with_bodies(bodies), self.options)
         n0 = self.n_bodies
         n = len(bodies)
         nw = len(self._walls)
@@ -379,7 +393,8 @@ class NumbaSimulator(Simulator):
         pair_keep = keep[self.pi] & keep[self.pj]
         self.pi = new_index[self.pi[pair_keep]]
         self.pj = new_index[self.pj[pair_keep]]
-        self.pxi = self.pxi[pair_keep]
+        for name in ("pxi", "pfn", "pft", "ptor_i", "ptor_j", "pdelta", "pslide"):
+            setattr(self, name, getattr(self, name)[pair_keep])
         for name in _BODY_ARRAYS:
             setattr(self, name, getattr(self, name)[keep].copy())
         self._names = {k: int(new_index[v]) for k, v in self._names.items() if keep[v]}
@@ -394,13 +409,22 @@ class NumbaSimulator(Simulator):
             raise ConfigError(f"external force on body {force.body!r}: no body has that name; "
                               f"named bodies: {sorted(self._names)}")
         k = self._names[force.body]
+        before = self._external_at(k)
         self.ext0[k] = force.constant
         self.extrate[k] = force.rate
         self.ext_t0[k] = force.start_time
         self._external[force.body] = force
         if _recompute:
-            # the force of the current step changes; keep f consistent for the next half kick
-            self._forces(shear_update=False)
+            # The force of the current step changes by the difference alone (contact forces are
+            # untouched), so re-applying the same force changes nothing, to the last bit.
+            delta = self._external_at(k) - before
+            if np.any(delta != 0.0):
+                self.f[k] += delta
+
+    def _external_at(self, k: int) -> np.ndarray:
+        if np.isnan(self.ext_t0[k]):
+            return np.zeros(3)
+        return self.ext0[k] + self.extrate[k] * max(self.time - self.ext_t0[k], 0.0)
 
     def current_scene(self) -> Scene:
         s = self.initial_scene
