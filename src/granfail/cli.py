@@ -1,0 +1,221 @@
+"""The ``granfail`` command line: run, resume, info, sweep, plot, config.
+
+Exit status: 0 on success, 2 for a bad command line or configuration (reported before any
+simulation starts), 1 when a run fails while simulating (e.g. a numerical blow-up).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any, Sequence
+
+from .errors import BackendNotAvailableError, ConfigError, GranfailError, StabilityError
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="granfail", description="DEM pull-out of an intruder from a granular column.")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def config_args(sp: argparse.ArgumentParser) -> None:
+        sp.add_argument("config", nargs="?", help="config TOML file (keys not given take the preset's or defaults)")
+        sp.add_argument("--preset", help="named preset: demo, reference, study")
+        sp.add_argument("--seed", type=int, help="random seed (same as --set seed=N)")
+        sp.add_argument("--backend", help="simulator backend (default: the config's, numba)")
+        sp.add_argument("-s", "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a config key, e.g. --set pull.rate=20 (repeatable)")
+
+    r = sub.add_parser("run", help="run one pull-out experiment")
+    config_args(r)
+    r.add_argument("--out", help="output folder (run.h5 and summary.json); default runs/<preset or config name>")
+    r.add_argument("--no-progress", action="store_true", help="no progress bars even on a terminal")
+    r.add_argument("--force", action="store_true", help="replace a run file already in the output folder")
+
+    rs = sub.add_parser("resume", help="continue an interrupted run from its last checkpoint")
+    rs.add_argument("run_file")
+    rs.add_argument("--backend")
+    rs.add_argument("--checkpoint-every", type=float, metavar="SECONDS", help="wall seconds between checkpoints")
+    rs.add_argument("--no-progress", action="store_true")
+
+    i = sub.add_parser("info", help="describe a run file")
+    i.add_argument("run_file")
+    i.add_argument("--json", action="store_true", help="print machine-readable JSON")
+    i.add_argument("--config", action="store_true",
+                   help="print the run's config as TOML (granfail run on it reproduces the run)")
+
+    sw = sub.add_parser("sweep", help="run a grid of independent runs (a study)")
+    config_args(sw)
+    sw.add_argument("--grid", action="append", default=[], metavar="KEY=[V1, V2, ...]",
+                    help="a grid axis, e.g. --grid 'scene.fill_height=[1.8, 3.0]' (repeatable); "
+                         "default with --preset study: the SPEC section 7 grid")
+    sw.add_argument("--out", required=True, help="study folder")
+    sw.add_argument("--workers", type=int, help="local worker processes")
+    sw.add_argument("--dask", metavar="ADDRESS", help="run on a Dask cluster at this scheduler address")
+
+    pl = sub.add_parser("plot", help="plot the road to failure of a run (SPEC section 5 series against F_p)")
+    pl.add_argument("run_file")
+    pl.add_argument("--out", help="image file (default: road_to_failure.png next to the run file)")
+
+    c = sub.add_parser("config", help="print the resolved config as TOML (nothing runs)")
+    config_args(c)
+    return p
+
+
+def _build(args: argparse.Namespace) -> dict[str, Any]:
+    from . import config
+
+    overrides = list(args.overrides)
+    if args.seed is not None:
+        overrides.append(f"seed={args.seed}")
+    if args.backend:
+        overrides.append(f'backend="{args.backend}"')
+    if args.config is None and args.preset is None:
+        raise ConfigError("give a config file or --preset NAME (presets: demo, reference, study)")
+    return config.build(path=args.config, preset=args.preset, overrides=overrides)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .protocol import PulloutRun
+
+    cfg = _build(args)
+    out = Path(args.out) if args.out else Path("runs") / (args.preset or Path(args.config).stem)
+    run = PulloutRun.start(cfg, out, progress=False if args.no_progress else None, overwrite=args.force)
+    print(f"granfail: run file {run.path}", file=sys.stderr)
+    summary = run.run()
+    _print_summary(summary)
+    return EXIT_OK
+
+
+def _cmd_resume(args: argparse.Namespace) -> int:
+    from .protocol import PulloutRun
+
+    run = PulloutRun.resume(args.run_file, backend=args.backend, checkpoint_wall_s=args.checkpoint_every,
+                            progress=False if args.no_progress else None)
+    print(f"granfail: resuming {run.path} at t = {run.sim.time:.6g} s ({run.state['phase']})", file=sys.stderr)
+    _print_summary(run.run())
+    return EXIT_OK
+
+
+def _print_summary(s: dict[str, Any]) -> None:
+    def f(x: Any) -> str:
+        return "-" if x is None else (f"{x:.4g}" if isinstance(x, float) else str(x))
+
+    print(f"status {f(s['status'])}; {s['n_beads']} beads, packing fraction {f(s['packing_fraction'])}, "
+          f"bed height {f(s['bed_height_Di'])} D_i, F_0 = {f(s['F0_N'])} N")
+    print(f"F_pf first motion {f(s['F_pf_first_motion'])} F_0, escape {f(s['F_pf_escape'])} F_0; "
+          f"{s['steps']} steps, {f(s['wall_s'])} s wall ({s['backend']})")
+    for w in s.get("warnings", []):
+        print(f"warning: {w}")
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    from .runfile import RunFile
+
+    rf = RunFile(args.run_file)
+    if args.config:
+        print(rf.attrs["config_toml"], end="")
+        return EXIT_OK
+    info = {"path": str(rf.path), "backend": rf.backend, "created_utc": rf.attrs.get("created_utc"),
+            "finished": rf.finished, "checkpoint": rf.checkpoint_info(), "n_samples": len(rf.series.get("time", [])),
+            "n_snapshots": len(rf), "n_maps": len(rf.maps()), "geometry": rf.geometry, "events": rf.events,
+            "summary": {k: v for k, v in (rf.summary or {}).items() if k not in ("config", "options")} or None}
+    if args.json:
+        print(json.dumps(info, indent=2, default=str))
+        return EXIT_OK
+    g = rf.geometry
+    print(f"{rf.path}: granfail run file, backend {rf.backend}, created {info['created_utc']}")
+    print(f"  column {g['column_diameter'] / g['intruder_diameter']:.3g} D_i, H = "
+          f"{g['fill_height'] / g['intruder_diameter']:.3g} D_i, beads {g['bead_diameter'] * 1e3:.3g} mm")
+    cp = info["checkpoint"]
+    state = "finished" if rf.finished else (f"unfinished, checkpoint in phase {cp['phase']} at t = {cp['time']:.6g} s"
+                                            if cp else "unfinished, no checkpoint")
+    print(f"  {state}; {info['n_samples']} series samples, {info['n_snapshots']} snapshots, {info['n_maps']} maps")
+    if rf.summary:
+        _print_summary(rf.summary)
+    return EXIT_OK
+
+
+def _parse_grid(items: Sequence[str]) -> dict[str, list[Any]]:
+    from .config import parse_override
+
+    grid = {}
+    for item in items:
+        key, value = parse_override(item)
+        grid[key] = value if isinstance(value, list) else [value]
+    return grid
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from . import study
+
+    base = _build(args)
+    grid = _parse_grid(args.grid)
+    if not grid:
+        if args.preset != "study":
+            raise ConfigError("give at least one --grid KEY=[...] (or --preset study for the SPEC section 7 grid)")
+        grid = dict(study.STUDY_GRID)
+    executor = None
+    client = None
+    if args.dask:
+        try:
+            from dask.distributed import Client
+        except ImportError:
+            raise BackendNotAvailableError("--dask needs the optional extra: pip install 'granfail[dask]'") from None
+        client = Client(args.dask)
+        executor = client.get_executor()
+    try:
+        n = len(study.grid_points(grid))
+        print(f"granfail: {n} runs in {args.out}", file=sys.stderr)
+        rows = study.sweep(base, grid, args.out, executor=executor, max_workers=args.workers, backend=args.backend,
+                           on_result=lambda r: print(f"done {r['name']}: F_pf escape {r['F_pf_escape']}",
+                                                     file=sys.stderr))
+    finally:
+        if client is not None:
+            client.close()
+    print(f"granfail: table {Path(args.out) / study.TABLE_FILE} ({len(rows)} rows)")
+    return EXIT_OK
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from .plots import plot_road_to_failure
+    from .runfile import RunFile
+
+    rf = RunFile(args.run_file)
+    if "pull_start" not in rf.events:
+        raise ConfigError(f"{args.run_file!r} has not reached the pull yet; nothing to plot")
+    out = args.out or str(Path(args.run_file).with_name("road_to_failure.png"))
+    print(plot_road_to_failure(args.run_file, out))
+    return EXIT_OK
+
+
+def _cmd_config(args: argparse.Namespace) -> int:
+    from . import config
+
+    print(config.to_toml(_build(args)), end="")
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``granfail`` console script; returns the exit status."""
+    args = _parser().parse_args(argv)
+    commands = {"run": _cmd_run, "resume": _cmd_resume, "info": _cmd_info, "sweep": _cmd_sweep,
+                "plot": _cmd_plot, "config": _cmd_config}
+    try:
+        return commands[args.command](args)
+    except (ConfigError, StabilityError, BackendNotAvailableError) as exc:
+        print(f"granfail: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except GranfailError as exc:
+        print(f"granfail: run failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print("granfail: interrupted; resume with 'granfail resume RUN.h5'", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

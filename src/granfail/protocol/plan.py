@@ -1,0 +1,111 @@
+"""From a validated config to everything the protocol needs, in SI, checked before any work.
+
+:func:`make_plan` builds the empty column scene, the simulator options and the derived step
+counts, and checks the time step against the scene *with beads in it* (the stability of the
+bead-bead contact is what limits the step), so that a bad time step is reported before a run
+file is created or a step is taken.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+
+from .. import scenes
+from ..errors import ConfigError, StabilityError
+from ..scene import Scene
+from ..simulator import SimulatorOptions, get_backend, stability_report
+from ..units import time_unit
+from .fill import bead_bodies, target_count
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A run's fixed inputs in SI (derived from its config)."""
+
+    config: Mapping[str, Any]
+    backend: str
+    scene: Scene
+    geometry: scenes.ColumnGeometry
+    options: SimulatorOptions
+    n_target: int
+    bead_mass: float
+    intruder_mass: float
+    time_unit: float
+    fill_block: int
+    sample_block: int
+    impact_velocity: float
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def dt(self) -> float:
+        return self.options.dt
+
+    @property
+    def g(self) -> float:
+        return float(np.linalg.norm(self.scene.gravity))
+
+    @property
+    def ke_threshold_J(self) -> float:
+        """Relaxation threshold on the mean kinetic energy per bead, in J."""
+        return self.config["relax"]["ke_threshold"] * self.bead_mass * self.g * self.geometry.bead_diameter
+
+    def geometry_dict(self) -> dict[str, float]:
+        g = self.geometry
+        return {"column_diameter": g.column_diameter, "fill_height": g.fill_height,
+                "bead_diameter": g.bead_diameter, "intruder_diameter": g.intruder_diameter,
+                "intruder_mass": self.intruder_mass, "bead_mass": self.bead_mass,
+                "bead_density": scenes.BEAD_DENSITY, "g": self.g}
+
+
+def make_plan(cfg: Mapping[str, Any], backend: str | None = None) -> Plan:
+    """Derive the :class:`Plan` of a validated config; raises ConfigError/StabilityError early."""
+    backend = backend or cfg["backend"]
+    get_backend(backend)  # an unknown or unusable backend is reported now, not after the setup
+    sc = cfg["scene"]
+    friction: Any = sc["friction"]
+    overrides = {k: sc[f"mu_{k}"] for k in ("intruder_bead", "bead_bead", "bead_side") if sc[f"mu_{k}"] is not None}
+    if overrides:
+        friction = dict(scenes.FRICTION_SETS[sc["friction"]]) | overrides
+    scene, geom = scenes.pullout_column(column_diameter=sc["column_diameter"], fill_height=sc["fill_height"],
+                                        bead_diameter=sc["bead_diameter"] / scenes.INTRUDER_DIAMETER,
+                                        friction=friction, youngs_scale=sc["youngs_scale"])
+    sim = cfg["simulation"]
+    dt = sim["dt"]
+    if dt == "auto":
+        # The Rayleigh step scales as 1/sqrt(Y): softening by s allows a step 1/sqrt(s) longer.
+        dt = sim["dt_reference"] / math.sqrt(sc["youngs_scale"])
+    fill = cfg["fill"]
+    g = float(np.linalg.norm(scene.gravity))
+    top = geom.fill_height + (fill["insert_gap"] + fill["insert_height"]) * geom.intruder_diameter
+    # Fastest expected impact: a bead thrown down at insert_speed, falling from the top of the
+    # insertion region to the floor; 20 % margin for rebounds.
+    impact = 1.2 * math.sqrt(fill["insert_speed"] ** 2 + 2.0 * g * top)
+    skin = None if sim["skin"] == "auto" else sim["skin"] * geom.bead_diameter
+    options = SimulatorOptions(dt=float(dt), skin=skin, threads=sim["threads"] or None,
+                               stability=sim["stability"], max_rayleigh_fraction=sim["max_rayleigh_fraction"],
+                               impact_velocity=impact, chunk_steps=sim["chunk_steps"])
+    r_b = 0.5 * geom.bead_diameter
+    n_target = fill["n_beads"] or target_count(geom.column_radius, geom.fill_height, r_b,
+                                               0.5 * geom.intruder_diameter, fill["pour_fraction"])
+    if n_target < 1:
+        raise ConfigError(f"the fill would pour {n_target} beads; raise fill.n_beads or fill.pour_fraction")
+    # Check the time step on the scene with one bead in it: bead-bead contacts set the limit.
+    probe = scene.with_bodies(bead_bodies(np.array([[0.0, 0.0, geom.fill_height + r_b]]), r_b, "glass", 0.0))
+    report = stability_report(probe, options)
+    problems = report.problems(options)
+    if problems and options.stability == "error":
+        raise StabilityError("time step above the stable limit: " + "; ".join(problems) +
+                             " (lower simulation.dt, or set simulation.stability = 'warn')")
+    tu = time_unit(geom.intruder_diameter, g)
+    fill_block = max(1, int(round(fill["batch_interval"] / dt)))
+    sample_block = max(1, int(round(cfg["output"]["sample_interval"] * tu / dt)))
+    bead_mass = scenes.BEAD_DENSITY * math.pi / 6.0 * geom.bead_diameter ** 3
+    return Plan(config=cfg, backend=backend, scene=scene, geometry=geom, options=options, n_target=int(n_target),
+                bead_mass=bead_mass, intruder_mass=scene.body_mass("intruder"), time_unit=tu,
+                fill_block=fill_block, sample_block=sample_block, impact_velocity=impact,
+                extra={"rayleigh_time_step": report.rayleigh_time_step, "rayleigh_fraction": report.rayleigh_fraction,
+                       "hertz_contact_time": report.hertz_contact_time, "steps_per_contact": report.steps_per_contact})

@@ -1,0 +1,191 @@
+"""Studies: a grid of independent runs submitted through a ``concurrent.futures.Executor``.
+
+:func:`sweep` expands a grid (dotted config keys -> lists of values) over a base config, checks
+every point's config before anything runs, and submits one :func:`run_point` per point to an
+executor: a local ``ProcessPoolExecutor`` by default, or any other ``Executor`` such as
+``dask.distributed.Client(...).get_executor()`` for a cluster. Each point runs in its own
+folder; a point with a ``summary.json`` is done and skipped, a point with a run file is resumed
+from its checkpoint, so an interrupted study picks up where it stopped. The results go to one
+CSV table and a plot of ``F_pf`` against ``H`` per column diameter.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import itertools
+import json
+import os
+from concurrent.futures import Executor, ProcessPoolExecutor
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping, Sequence
+
+from . import config as _config
+from .errors import ConfigError
+
+#: The grid of SPEC section 7: F_pf against H for both column diameters and both friction sets.
+STUDY_GRID: dict[str, list[Any]] = {
+    "scene.column_diameter": [1.49, 1.75],
+    "scene.fill_height": [1.8, 2.4, 3.0, 3.6, 4.18],
+    "scene.friction": ["table1", "low"],
+}
+
+POINTS_FILE = "study.json"
+TABLE_FILE = "study.csv"
+PLOT_FILE = "F_pf_vs_H.png"
+#: Summary keys copied into the table, after the grid keys.
+TABLE_KEYS = ("F_pf_first_motion", "F_pf_escape", "F0_N", "packing_fraction", "n_beads", "bed_height_Di",
+              "status", "relax_status", "steps", "wall_s")
+
+
+def grid_points(grid: Mapping[str, Sequence[Any]]) -> list[dict[str, Any]]:
+    """Cartesian product of a grid (dotted keys -> lists), in a fixed order."""
+    for key, values in grid.items():
+        _config.get(_config.defaults(), key)  # unknown keys fail here, naming the key
+        if isinstance(values, (str, bytes)) or not isinstance(values, Sequence) or not values:
+            raise ConfigError(f"grid key {key!r} must map to a non-empty list of values, got {values!r}")
+    keys = list(grid)
+    return [dict(zip(keys, combo)) for combo in itertools.product(*(grid[k] for k in keys))]
+
+
+def point_name(point: Mapping[str, Any]) -> str:
+    """A folder name for a grid point, stable across sessions (readable part + short hash)."""
+    text = json.dumps(point, sort_keys=True)
+    readable = "_".join(f"{k.rsplit('.', 1)[-1]}-{v}" for k, v in point.items())
+    safe = "".join(ch if ch.isalnum() or ch in "-_." else "-" for ch in readable)[:80]
+    return f"{safe}_{hashlib.sha1(text.encode()).hexdigest()[:8]}"
+
+
+def run_point(cfg: Mapping[str, Any], out_dir: str, backend: str | None = None) -> dict[str, Any]:
+    """Run (or resume, or just read) one point; what the executor calls. Returns its summary."""
+    from . import protocol
+    from .runfile import RunFile
+
+    out = Path(out_dir)
+    summary_path = out / protocol.SUMMARY_FILE
+    if summary_path.exists():
+        return json.loads(summary_path.read_text())
+    run_path = out / protocol.RUN_FILE
+    if run_path.exists():
+        try:
+            rf = RunFile(run_path)
+            if rf.finished:
+                # Finished, but killed before summary.json was written next to it.
+                summary = rf.summary
+                summary_path.write_text(json.dumps(summary, indent=2) + "\n")
+                return summary
+            if rf.has_checkpoint:
+                return protocol.resume(run_path, backend=backend, progress=False)
+        except ConfigError:
+            pass  # an unreadable partial file (killed while created): start the point again
+    return protocol.run(cfg, out, backend=backend, progress=False, overwrite=True)
+
+
+def sweep(base: Mapping[str, Any], grid: Mapping[str, Sequence[Any]], out_dir: str | Path, *,
+          executor: Executor | None = None, max_workers: int | None = None, backend: str | None = None,
+          on_result: Callable[[dict[str, Any]], None] | None = None, plot: bool = True) -> list[dict[str, Any]]:
+    """Run every grid point as an independent run; write the table (and plot); return its rows.
+
+    Parameters
+    ----------
+    base : mapping
+        Validated base config (e.g. ``config.build(preset="study")``).
+    grid : mapping of dotted key -> list
+    out_dir : path
+        Study folder: one sub-folder per point, plus ``study.json``, ``study.csv`` and the plot.
+    executor : Executor, optional
+        Where to run; default a ``ProcessPoolExecutor(max_workers)`` owned by this call.
+    on_result : callable, optional
+        Called with each finished row (e.g. to report progress).
+    """
+    from .protocol.plan import make_plan
+
+    out = Path(out_dir)
+    points = grid_points(grid)
+    configs = []
+    for point in points:
+        try:
+            cfg = _config.merge(base, _config.nest(point))
+            _config.check_feasible(cfg)
+            make_plan(cfg, backend)   # time step and backend too: every error before any run
+        except ConfigError as exc:
+            raise ConfigError(f"grid point {point}: {exc}") from None
+        configs.append(cfg)
+    out.mkdir(parents=True, exist_ok=True)
+    names = [point_name(p) for p in points]
+    (out / POINTS_FILE).write_text(json.dumps({"grid": dict(grid), "base": dict(base),
+                                               "points": [{"name": n, "point": p} for n, p in zip(names, points)]},
+                                              indent=2, default=str) + "\n")
+    own = executor is None
+    if own:
+        executor = ProcessPoolExecutor(max_workers=max_workers or max(1, (os.cpu_count() or 2) // 2))
+    rows: dict[int, dict[str, Any]] = {}
+    try:
+        futures = {executor.submit(run_point, cfg, str(out / name), backend): k
+                   for k, (cfg, name) in enumerate(zip(configs, names))}
+        from concurrent.futures import as_completed
+
+        for fut in as_completed(futures):
+            k = futures[fut]
+            summary = fut.result()
+            row = {"name": names[k], **points[k], **{key: summary.get(key) for key in TABLE_KEYS}}
+            rows[k] = row
+            if on_result is not None:
+                on_result(row)
+    finally:
+        if own:
+            executor.shutdown(wait=True, cancel_futures=True)
+    ordered = [rows[k] for k in sorted(rows)]
+    write_table(ordered, out / TABLE_FILE)
+    if plot:
+        plot_study(ordered, out / PLOT_FILE)
+    return ordered
+
+
+def write_table(rows: Iterable[Mapping[str, Any]], path: str | Path) -> None:
+    """One CSV row per point."""
+    rows = list(rows)
+    if not rows:
+        return
+    fields = list(dict.fromkeys(k for r in rows for k in r))
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=fields)
+        w.writeheader()
+        w.writerows(rows)
+
+
+def read_table(path: str | Path) -> list[dict[str, str]]:
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def plot_study(rows: Sequence[Mapping[str, Any]], path: str | Path) -> None:
+    """``F_pf`` (escape, in F_0) against ``H`` (D_i), one line per column diameter and friction set."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups: dict[tuple, list[tuple[float, float]]] = {}
+    for r in rows:
+        if r.get("F_pf_escape") is None:
+            continue
+        h = r.get("scene.fill_height", _config.defaults()["scene"]["fill_height"])
+        dc = r.get("scene.column_diameter", _config.defaults()["scene"]["column_diameter"])
+        fr = r.get("scene.friction", "table1")
+        groups.setdefault((dc, fr), []).append((float(h), float(r["F_pf_escape"])))
+    fig, ax = plt.subplots(figsize=(5, 4))
+    for (dc, fr), pts in sorted(groups.items()):
+        pts.sort()
+        hs = sorted({p[0] for p in pts})
+        means = [sum(v for h, v in pts if h == x) / sum(1 for h, _ in pts if h == x) for x in hs]
+        line, = ax.plot(hs, means, "-o", label=f"D_c = {dc} D_i, friction {fr}")
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], ".", color=line.get_color(), alpha=0.5)
+    ax.set_xlabel("H / D_i")
+    ax.set_ylabel("F_pf / F_0 (escape)")
+    ax.set_yscale("log")
+    if groups:
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

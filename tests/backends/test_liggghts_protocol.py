@@ -1,0 +1,86 @@
+"""The pull-out protocol on the LIGGGHTS backend: same API, run file and summary as on Numba."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+
+import pytest
+
+from granfail import protocol
+from granfail.protocol.driver import KILL_ENV
+from granfail.runfile import RunFile
+from tests.backends.liggghts_helpers import needs_liggghts
+from tests.protocol.conftest import small_config
+
+pytestmark = needs_liggghts
+
+_CHILD = """
+import json, sys
+from granfail import protocol
+protocol.run(json.loads(sys.argv[1]), sys.argv[2], backend="liggghts", progress=False)
+"""
+
+
+@pytest.fixture(scope="module")
+def lig_run(tmp_path_factory):
+    """The small column of the protocol tests, run on LIGGGHTS, checkpointing at every block."""
+    out = tmp_path_factory.mktemp("lig_run")
+    cfg = small_config(**{"output.checkpoint_wall_s": 0.0})
+    return protocol.run(cfg, out, backend="liggghts", progress=False), out / protocol.RUN_FILE, cfg
+
+
+def test_protocol_runs_on_liggghts(lig_run):
+    summary, path, _ = lig_run
+    assert summary["backend"] == "liggghts" and summary["status"] == "escaped"
+    assert summary["relax_status"] == "converged"
+    assert 150 < summary["n_beads"] < 400
+    assert 0.0 < summary["F_pf_first_motion_N"] <= summary["F_pf_escape_N"]
+    stress = summary["stress_state_N"]
+    # at rest before the pull the walls carry the bed and the intruder
+    assert stress["floor_load"] + stress["side_wall_load"] == pytest.approx(stress["weight"], rel=1e-2)
+    assert abs(stress["balance_error"]) < 1e-2 * stress["weight"]
+    rf = RunFile(path)
+    assert rf.finished and rf.backend == "liggghts"
+    assert len(rf.snapshot_info()) >= 2
+    snap = rf.snapshot(0)  # the bed at rest, as the pull starts
+    assert len(snap.contacts) > summary["n_beads"] and snap.n_bodies == summary["n_beads"] + 1
+    series = rf.series
+    assert all(math.isfinite(x) for x in series["F_p"][:10])
+
+
+def test_resume_after_kill_gives_the_same_result_on_liggghts(lig_run, tmp_path):
+    reference, ref_path, cfg = lig_run
+    # the killed child cannot clean up: keep its LIGGGHTS working directory inside tmp_path
+    work = tmp_path / "work"
+    work.mkdir()
+    env = dict(os.environ, **{KILL_ENV: "12", "GRANFAIL_LIGGGHTS_WORKDIR": str(work)})
+    proc = subprocess.run([sys.executable, "-c", _CHILD, json.dumps(cfg), str(tmp_path / "run")], env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    path = tmp_path / "run" / protocol.RUN_FILE
+    rf = RunFile(path)
+    assert not rf.finished and rf.has_checkpoint
+    resumed = protocol.resume(path, backend="liggghts", progress=False)
+    for key in ("F_pf_first_motion", "F_pf_escape", "n_beads", "steps", "simulated_time_s", "bed_height_Di"):
+        assert resumed[key] == reference[key], key
+
+
+def test_cli_runs_the_protocol_on_liggghts(tmp_path):
+    import tomli_w
+
+    from granfail import cli
+    from tests.protocol.conftest import SMALL
+
+    cfg_file = tmp_path / "small.toml"
+    cfg_file.write_text(tomli_w.dumps(SMALL))
+    out = tmp_path / "out"
+    cli.main(["run", str(cfg_file), "--backend", "liggghts", "--out", str(out), "--no-progress"])
+    summary = json.loads((out / protocol.SUMMARY_FILE).read_text())
+    assert summary["backend"] == "liggghts" and summary["status"] == "escaped"
+    assert RunFile(out / protocol.RUN_FILE).backend == "liggghts"
+    assert summary["F_pf_first_motion_N"] > 0
