@@ -60,6 +60,15 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("run_file")
     pl.add_argument("--out", help="image file (default: road_to_failure.png next to the run file)")
 
+    an = sub.add_parser("analyse", help="persistent-homology time series of a run's snapshots "
+                                        "(stored in the run file under analysis/ph_series)")
+    an.add_argument("run_file")
+    an.add_argument("--csv", help="also write the table as CSV")
+    an.add_argument("--thresholds", type=float, nargs="+", default=[0.5, 1.0, 2.5],
+                    help="thresholds theta for beta_k and S_c (units of the mean normal force)")
+    an.add_argument("--weight", choices=["normal", "tangential", "total"], default="normal")
+    an.add_argument("--workers", type=int, help="worker processes")
+
     c = sub.add_parser("config", help="print the resolved config as TOML (nothing runs)")
     config_args(c)
     return p
@@ -192,6 +201,16 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_analyse(args: argparse.Namespace) -> int:
+    from .runfile import RunFile
+
+    table = RunFile(args.run_file).analyse_ph(csv=args.csv, workers=args.workers,
+                                             thresholds=tuple(args.thresholds), weight=args.weight)
+    print(f"analysed {len(table)} snapshots -> {args.run_file}:analysis/ph_series"
+          + (f" and {args.csv}" if args.csv else ""))
+    return EXIT_OK
+
+
 def _cmd_config(args: argparse.Namespace) -> int:
     from . import config
 
@@ -203,7 +222,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``granfail`` console script; returns the exit status."""
     args = _parser().parse_args(argv)
     commands = {"run": _cmd_run, "resume": _cmd_resume, "info": _cmd_info, "sweep": _cmd_sweep,
-                "plot": _cmd_plot, "config": _cmd_config}
+                "plot": _cmd_plot, "analyse": _cmd_analyse, "config": _cmd_config}
     try:
         return commands[args.command](args)
     except (ConfigError, StabilityError, BackendNotAvailableError) as exc:

@@ -388,6 +388,45 @@ class RunFile:
                 raise IndexError(f"snapshot {k} out of range; the file holds {len(names)}") from None
             return read_snapshot(f["snapshots"][name])
 
+    def snapshots(self) -> list[Snapshot]:
+        """Every stored snapshot, in time order."""
+        with _open_read(self.path) as f:
+            return [read_snapshot(f["snapshots"][k]) for k in sorted(f["snapshots"])]
+
+    def analyse_ph(self, *, csv: str | Path | None = None, write: bool = True, workers: int | None = None,
+                   **options: Any):
+        """Persistent-homology time series of the stored snapshots (:func:`granfail.ph.analyse_run`).
+
+        Parameters
+        ----------
+        csv : path, optional
+            Also write the table as CSV.
+        write : bool
+            Store the table in the run file under ``analysis/ph_series`` (replacing an older one).
+        workers : int, optional
+            Worker processes (default: serial for a handful of snapshots, else all cores).
+        **options
+            Any keyword of :func:`granfail.ph.analyse_run` (thresholds, weight, slab_edges ...).
+
+        Returns
+        -------
+        granfail.ph.timeseries.Table
+        """
+        from .ph.timeseries import analyse_run, write_table
+
+        info = self.snapshot_info()
+        if not info:
+            raise ConfigError(f"{str(self.path)!r} holds no snapshots to analyse")
+        options.setdefault("length_scale", self.geometry["intruder_diameter"])
+        table = analyse_run(self.snapshots(), np.array([float(i.get("F_p", np.nan)) for i in info]),
+                            workers=workers, **options)
+        if write:
+            with _open_append(self.path) as f:
+                write_table(f.require_group("analysis"), table)
+        if csv is not None:
+            table.to_csv(csv)
+        return table
+
     def maps(self) -> list[dict[str, Any]]:
         """The stored (r, z) force maps, each a dict of arrays plus its attrs (``F_p``...)."""
         with _open_read(self.path) as f:

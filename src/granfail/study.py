@@ -16,6 +16,7 @@ import hashlib
 import itertools
 import json
 import os
+from ._processes import process_context as _process_context
 from concurrent.futures import Executor, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
@@ -36,6 +37,7 @@ PLOT_FILE = "F_pf_vs_H.png"
 #: Summary keys copied into the table, after the grid keys.
 TABLE_KEYS = ("F_pf_first_motion", "F_pf_escape", "F0_N", "packing_fraction", "n_beads", "bed_height_Di",
               "status", "relax_status", "steps", "wall_s")
+
 
 
 def grid_points(grid: Mapping[str, Sequence[Any]]) -> list[dict[str, Any]]:
@@ -118,7 +120,7 @@ def sweep(base: Mapping[str, Any], grid: Mapping[str, Sequence[Any]], out_dir: s
                                               indent=2, default=str) + "\n")
     own = executor is None
     if own:
-        executor = ProcessPoolExecutor(max_workers=max_workers or max(1, (os.cpu_count() or 2) // 2))
+        executor = ProcessPoolExecutor(mp_context=_process_context(), max_workers=max_workers or max(1, (os.cpu_count() or 2) // 2))
     rows: dict[int, dict[str, Any]] = {}
     try:
         futures = {executor.submit(run_point, cfg, str(out / name), backend): k

@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+from .._processes import process_context as _process_context
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Iterable, Sequence
@@ -25,6 +26,7 @@ from .diagram import PersistenceDiagram
 from .distances import wasserstein
 from .filtration import diagrams
 from .ranges import BIRTH_RANGES
+
 
 
 @dataclass(frozen=True)
@@ -202,13 +204,13 @@ def analyse_run(snapshots: Iterable, pull_forces: Sequence[float] | np.ndarray |
     if serial:
         results = [_analyse_one(j) for j in jobs]
     else:
-        with ProcessPoolExecutor(max_workers=workers) as ex:
+        with ProcessPoolExecutor(mp_context=_process_context(), max_workers=workers) as ex:
             results = list(ex.map(_analyse_one, jobs, chunksize=max(1, n // (4 * workers))))
     pair_jobs = [(results[k - 1][1], results[k][1], opt.order, opt.whole_distance) for k in range(1, n)]
     if serial:
         dists = [_distance_one(j) for j in pair_jobs]
     else:
-        with ProcessPoolExecutor(max_workers=workers) as ex:
+        with ProcessPoolExecutor(mp_context=_process_context(), max_workers=workers) as ex:
             dists = list(ex.map(_distance_one, pair_jobs, chunksize=max(1, n // (4 * workers))))
     cols: dict[str, np.ndarray] = {"time": np.array([r[0]["time"] for r in results]),
                                    "step": np.array([int(r[0]["step"]) for r in results], dtype=np.int64),

@@ -1,5 +1,16 @@
 """Native DEM backend compiled with Numba (registered as ``"numba"``)."""
 
-from .simulator import NumbaSimulator
+import os
+
+import numba
+
+# OpenMP first: on this project's 2-core machines a 2-thread step of the 2,400-bead column took
+# 163 us with GNU OpenMP and 623 us with TBB (1 thread: 272 us; BENCHMARKS.md). GNU OpenMP is not
+# fork-safe, so granfail's own process pools use the "forkserver" start method. A user's
+# NUMBA_THREADING_LAYER or NUMBA_THREADING_LAYER_PRIORITY still wins.
+if "NUMBA_THREADING_LAYER" not in os.environ and "NUMBA_THREADING_LAYER_PRIORITY" not in os.environ:
+    numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
+
+from .simulator import NumbaSimulator  # noqa: E402
 
 __all__ = ["NumbaSimulator"]

@@ -40,36 +40,31 @@ WALL_CYLINDER = 1
 
 
 @njit(cache=True, inline="always")
-def _contact(enx, eny, enz, r, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, yeff, geff, beta, mu,
+def _contact(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, c, mu,
              friction, shear_update, dt, xi0, xi1, xi2):
     """Hertz-Mindlin force of one contact.
 
-    ``ws`` is ``cri * omega_i + crj * omega_j``; ``xi`` is the shear history. Returns the normal
-    force magnitude, the tangential force vector on body i, the sliding flag and the updated
-    shear history (scalars throughout: no array views in the hot loop).
+    ``ws`` is ``cri * omega_i + crj * omega_j``; ``xi`` is the shear history; ``c`` holds the
+    pair-table coefficients ``(4/3 Y*, 8 G*, -2 sqrt(5/6) beta sqrt(2 Y*), -2 sqrt(5/6) beta
+    sqrt(8 G*))`` so that ``kn = c0 sqrt(R* d)``, ``kt = c1 sqrt(R* d)`` and the damping
+    coefficients ``gamma = c2|c3 sqrt(sqrt(R* d) m*)`` (the SPEC formulas, rearranged to take
+    one square root for both). Returns the normal force magnitude, the tangential force vector on
+    body i, the sliding flag and the updated shear history (scalars: no array views in the hot loop).
     """
     sqrtval = math.sqrt(reff * delta)
-    sn = 2.0 * yeff * sqrtval
-    kn = 4.0 / 3.0 * yeff * sqrtval
-    gamman = -2.0 * SQRT_FIVE_SIXTHS * beta * math.sqrt(sn * meff)
+    root = math.sqrt(sqrtval * meff)
+    kn = c[0] * sqrtval
+    gamman = c[2] * root
     vn = vrx * enx + vry * eny + vrz * enz
     fn = kn * delta - gamman * vn
     if not friction:
         return fn, 0.0, 0.0, 0.0, False, 0.0, 0.0, 0.0
-    st = 8.0 * geff * sqrtval
-    kt = st
-    gammat = -2.0 * SQRT_FIVE_SIXTHS * beta * math.sqrt(st * meff)
-    # relative tangential velocity at the contact point
-    rinv = 1.0 / r
-    wr1 = wsx * rinv
-    wr2 = wsy * rinv
-    wr3 = wsz * rinv
-    dx = enx * r
-    dy = eny * r
-    dz = enz * r
-    vtr1 = vrx - vn * enx - (dz * wr2 - dy * wr3)
-    vtr2 = vry - vn * eny - (dx * wr3 - dz * wr1)
-    vtr3 = vrz - vn * enz - (dy * wr1 - dx * wr2)
+    kt = c[1] * sqrtval
+    gammat = c[3] * root
+    # relative tangential velocity at the contact point: v_t + en x (cr_i w_i + cr_j w_j)
+    vtr1 = vrx - vn * enx + (eny * wsz - enz * wsy)
+    vtr2 = vry - vn * eny + (enz * wsx - enx * wsz)
+    vtr3 = vrz - vn * enz + (enx * wsy - eny * wsx)
     if shear_update:
         xi0 += vtr1 * dt
         xi1 += vtr2 * dt
@@ -111,7 +106,7 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
                    pi, pj, pxi, pfn, pft, pdelta, pslide, ptor_i, ptor_j,
                    csr_off, csr_pair, csr_side,
                    wall_type, wall_p, wall_n, wall_r, wall_mat, wxi, wfn, wft, wdelta, wslide,
-                   yeff, geff, beta, mu, friction, shear_update, max_overlap, f, tq, err, errval):
+                   coef, mu, friction, shear_update, max_overlap, f, tq, err, errval):
     """Forces and torques on every body; per-contact results are stored for snapshots."""
     npairs = pi.shape[0]
     for p in prange(npairs):
@@ -123,7 +118,10 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
         r2 = dx * dx + dy * dy + dz * dz
         radsum = rad[i] + rad[j]
         if r2 >= radsum * radsum:
-            # surfaces apart: the contact (if any) ends and its history is deleted
+            # surfaces apart: a contact that existed ends and its history is deleted (pairs that
+            # were apart already hold zeros: skipping the stores halves the cost of this loop)
+            if pdelta[p] == 0.0:
+                continue
             for c in range(3):
                 pxi[p, c] = 0.0
                 pfn[p, c] = 0.0
@@ -143,21 +141,21 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
                 ptor_j[p, c] = 0.0
             pslide[p] = False
             continue
-        enx = dx / r
-        eny = dy / r
-        enz = dz / r
+        rinv = 1.0 / r
+        enx = dx * rinv
+        eny = dy * rinv
+        enz = dz * rinv
         delta = radsum - r
         cri = rad[i] - 0.5 * delta
         crj = rad[j] - 0.5 * delta
         a = mat[i]
         b = mat[j]
         fn, ft1, ft2, ft3, sl, pxi[p, 0], pxi[p, 1], pxi[p, 2] = _contact(
-            enx, eny, enz, r, delta,
+            enx, eny, enz, delta,
             v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
             cri * w[i, 0] + crj * w[j, 0], cri * w[i, 1] + crj * w[j, 1], cri * w[i, 2] + crj * w[j, 2],
             rad[i] * rad[j] / radsum, mass[i] * mass[j] / (mass[i] + mass[j]),
-            yeff[a, b], geff[a, b], beta[a, b], mu[a, b], friction, shear_update, dt,
-            pxi[p, 0], pxi[p, 1], pxi[p, 2])
+            coef[a, b], mu[a, b], friction, shear_update, dt, pxi[p, 0], pxi[p, 1], pxi[p, 2])
         pfn[p, 0] = fn * enx
         pfn[p, 1] = fn * eny
         pfn[p, 2] = fn * enz
@@ -231,7 +229,20 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
             else:
                 rx = x[k, 0] - wall_p[wi, 0]
                 ry = x[k, 1] - wall_p[wi, 1]
-                rho = math.sqrt(rx * rx + ry * ry)
+                rho2 = rx * rx + ry * ry
+                inner = wall_r[wi] - rad[k]
+                if inner > 0.0 and rho2 < inner * inner:
+                    # clearly inside: no contact (skips the square root for most bodies)
+                    if wdelta[k, wi] == 0.0:
+                        continue
+                    for c in range(3):
+                        wxi[k, wi, c] = 0.0
+                        wfn[k, wi, c] = 0.0
+                        wft[k, wi, c] = 0.0
+                    wdelta[k, wi] = 0.0
+                    wslide[k, wi] = False
+                    continue
+                rho = math.sqrt(rho2)
                 dist = wall_r[wi] - rho
                 if rho > 0.0:
                     enx = -rx / rho
@@ -241,6 +252,8 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
                     eny = 0.0
                 enz = 0.0
             if dist >= rad[k]:
+                if wdelta[k, wi] == 0.0:
+                    continue
                 for c in range(3):
                     wxi[k, wi, c] = 0.0
                     wfn[k, wi, c] = 0.0
@@ -260,10 +273,9 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
             a = mat[k]
             b = wall_mat[wi]
             fn, ft1, ft2, ft3, sl, wxi[k, wi, 0], wxi[k, wi, 1], wxi[k, wi, 2] = _contact(
-                enx, eny, enz, dist, delta, v[k, 0], v[k, 1], v[k, 2],
+                enx, eny, enz, delta, v[k, 0], v[k, 1], v[k, 2],
                 cr * w[k, 0], cr * w[k, 1], cr * w[k, 2], rad[k], mass[k],
-                yeff[a, b], geff[a, b], beta[a, b], mu[a, b], friction, shear_update, dt,
-                wxi[k, wi, 0], wxi[k, wi, 1], wxi[k, wi, 2])
+                coef[a, b], mu[a, b], friction, shear_update, dt, wxi[k, wi, 0], wxi[k, wi, 1], wxi[k, wi, 2])
             wfn[k, wi, 0] = fn * enx
             wfn[k, wi, 1] = fn * eny
             wfn[k, wi, 2] = fn * enz
@@ -307,7 +319,7 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
               ext0, extrate, ext_t0, gravity,
               pi, pj, pxi, pfn, pft, pdelta, pslide, ptor_i, ptor_j, csr_off, csr_pair, csr_side,
               wall_type, wall_p, wall_n, wall_r, wall_mat, wxi, wfn, wft, wdelta, wslide,
-              yeff, geff, beta, mu, friction, max_overlap, err, errval):
+              coef, mu, friction, max_overlap, err, errval):
     """Take up to ``nsteps`` velocity-Verlet steps.
 
     Returns ``(steps_taken, status)``: ``STATUS_DONE``, ``STATUS_REBUILD`` (the next drift would
@@ -331,7 +343,7 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
         compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time, dt,
                        pi, pj, pxi, pfn, pft, pdelta, pslide, ptor_i, ptor_j, csr_off, csr_pair, csr_side,
                        wall_type, wall_p, wall_n, wall_r, wall_mat, wxi, wfn, wft, wdelta, wslide,
-                       yeff, geff, beta, mu, friction, True, max_overlap, f, tq, err, errval)
+                       coef, mu, friction, True, max_overlap, f, tq, err, errval)
         for k in prange(n):
             for c in range(3):
                 v[k, c] += hdt * f[k, c] * inv_mass[k]

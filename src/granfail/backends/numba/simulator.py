@@ -9,7 +9,8 @@ import numba
 import numpy as np
 
 from ...errors import ConfigError, NumericalBlowUpError
-from ...physics import INERTIA_FACTOR, damping_beta, effective_shear_modulus, effective_youngs_modulus
+from ...physics import (INERTIA_FACTOR, SQRT_FIVE_SIXTHS, damping_beta, effective_shear_modulus,
+                        effective_youngs_modulus)
 from ...scene import Bodies, CylinderWall, ExternalForce, PlaneWall, Scene
 from ...simulator import Simulator, SimulatorOptions
 from ...snapshot import ContactSet, Snapshot
@@ -58,9 +59,7 @@ class NumbaSimulator(Simulator):
     # -------------------------------------------------------------------------- construction
     def _build_tables(self, scene: Scene) -> None:
         n = len(self._material_names)
-        self._yeff = np.zeros((n, n))
-        self._geff = np.zeros((n, n))
-        self._beta = np.zeros((n, n))
+        self._coef = np.zeros((n, n, 4))  # see kernels._contact
         self._mu = np.zeros((n, n))
         self._defined = np.zeros((n, n), bool)
         for (a, b), props in scene.pairs.items():
@@ -68,10 +67,11 @@ class NumbaSimulator(Simulator):
             ia, ib = self._mat_index[a], self._mat_index[b]
             y = effective_youngs_modulus(ma.youngs_modulus, ma.poisson_ratio, mb.youngs_modulus, mb.poisson_ratio)
             g = effective_shear_modulus(ma.youngs_modulus, ma.poisson_ratio, mb.youngs_modulus, mb.poisson_ratio)
+            beta = damping_beta(props.restitution)
+            damping = -2.0 * SQRT_FIVE_SIXTHS * beta
+            coef = (4.0 / 3.0 * y, 8.0 * g, damping * math.sqrt(2.0 * y), damping * math.sqrt(8.0 * g))
             for p, q in ((ia, ib), (ib, ia)):
-                self._yeff[p, q] = y
-                self._geff[p, q] = g
-                self._beta[p, q] = damping_beta(props.restitution)
+                self._coef[p, q] = coef
                 self._mu[p, q] = props.friction
                 self._defined[p, q] = True
         # Friction history only where some pair has friction (the scene says what it needs).
@@ -181,7 +181,7 @@ class NumbaSimulator(Simulator):
                          self.ptor_i, self.ptor_j, self.csr_off, self.csr_pair, self.csr_side,
                          self._wall_type, self._wall_p, self._wall_n, self._wall_r, self._wall_mat,
                          self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
-                         self._yeff, self._geff, self._beta, self._mu, self._friction, shear_update,
+                         self._coef, self._mu, self._friction, shear_update,
                          self.options.max_overlap_fraction, self.f, self.tq, self.err, self.errval)
         self._raise_if_error()
 
@@ -232,7 +232,7 @@ class NumbaSimulator(Simulator):
                 self.ptor_j, self.csr_off, self.csr_pair, self.csr_side,
                 self._wall_type, self._wall_p, self._wall_n, self._wall_r, self._wall_mat,
                 self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
-                self._yeff, self._geff, self._beta, self._mu, self._friction,
+                self._coef, self._mu, self._friction,
                 self.options.max_overlap_fraction, self.err, self.errval)
             self._step += int(taken)
             remaining -= int(taken)
