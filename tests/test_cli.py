@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import shutil
 import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -73,7 +75,11 @@ def test_config_command_prints_resolved_toml(capsys):
 
 @pytest.mark.skipif("numba" not in granfail.available_backends(), reason="needs the numba backend")
 def test_run_info_resume_via_console_script(tmp_path):
-    exe = shutil.which("granfail") or pytest.skip("granfail console script not installed")
+    # the script installed beside this interpreter (CI runs .venv/bin/python without .venv/bin on PATH)
+    beside = Path(sys.executable).with_name("granfail")
+    exe = str(beside) if beside.exists() else shutil.which("granfail")
+    if exe is None:
+        pytest.skip("granfail console script not installed")
     out = tmp_path / "run"
     proc = subprocess.run([exe, "run", str(_small_toml(tmp_path)), "--out", str(out), "--seed", "2"],
                           capture_output=True, text=True, timeout=300)
