@@ -1,4 +1,4 @@
-"""The ``granfail`` command line: run, resume, info, sweep, plot, config.
+"""The ``granfail`` command line: run, resume, info, sweep, plot, analyse, config.
 
 Exit status: 0 on success, 2 for a bad command line or configuration (reported before any
 simulation starts), 1 when a run fails while simulating (e.g. a numerical blow-up).
