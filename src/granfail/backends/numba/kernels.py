@@ -381,9 +381,8 @@ def build_pairs(x, rad, large, skin):
             for c in range(3):
                 lo[c] = min(lo[c], x[k, c])
                 hi[c] = max(hi[c], x[k, c])
-    cap = 64
-    ci = np.empty(cap, np.int64)
-    cj = np.empty(cap, np.int64)
+    ci = np.empty(64, np.int64)
+    cj = np.empty(64, np.int64)
     count = 0
     if nsmall > 1:
         cell = 2.0 * rmax + skin
@@ -426,50 +425,44 @@ def build_pairs(x, rad, large, skin):
                         cc = (ax * dims[1] + ay) * dims[2] + az
                         for e in range(cstart[cc], cstart[cc + 1]):
                             m = order[e]
-                            if m <= k:
-                                continue
-                            cut = rad[k] + rad[m] + skin
-                            d2 = 0.0
-                            for c in range(3):
-                                d = x[k, c] - x[m, c]
-                                d2 += d * d
-                            if d2 < cut * cut:
-                                if count == cap:
-                                    cap *= 2
-                                    ci = _grow(ci, cap)
-                                    cj = _grow(cj, cap)
-                                ci[count] = k
-                                cj[count] = m
-                                count += 1
+                            if m > k and _within(x, rad, k, m, skin):
+                                ci, cj, count = _append(ci, cj, count, k, m)
     for k in range(n):
         if not large[k]:
             continue
         for m in range(n):
             if m == k or (large[m] and m < k):
                 continue
-            cut = rad[k] + rad[m] + skin
-            d2 = 0.0
-            for c in range(3):
-                d = x[k, c] - x[m, c]
-                d2 += d * d
-            if d2 < cut * cut:
-                if count == cap:
-                    cap *= 2
-                    ci = _grow(ci, cap)
-                    cj = _grow(cj, cap)
-                ci[count] = min(k, m)
-                cj[count] = max(k, m)
-                count += 1
+            if _within(x, rad, k, m, skin):
+                ci, cj, count = _append(ci, cj, count, min(k, m), max(k, m))
     keys = ci[:count] * n + cj[:count]
     idx = np.argsort(keys)
     return ci[:count][idx].copy(), cj[:count][idx].copy()
 
 
+@njit(cache=True, inline="always")
+def _within(x, rad, k, m, skin):
+    """Are bodies k and m closer than the neighbour cut-off ``r_k + r_m + skin``?"""
+    cut = rad[k] + rad[m] + skin
+    d2 = 0.0
+    for c in range(3):
+        d = x[k, c] - x[m, c]
+        d2 += d * d
+    return d2 < cut * cut
+
+
 @njit(cache=True)
-def _grow(a, cap):
-    out = np.empty(cap, a.dtype)
-    out[: a.shape[0]] = a
-    return out
+def _append(ci, cj, count, a, b):
+    """Append the pair (a, b), doubling the arrays when full."""
+    if count == ci.shape[0]:
+        grown_i = np.empty(2 * count, np.int64)
+        grown_j = np.empty(2 * count, np.int64)
+        grown_i[:count] = ci
+        grown_j[:count] = cj
+        ci, cj = grown_i, grown_j
+    ci[count] = a
+    cj[count] = b
+    return ci, cj, count + 1
 
 
 @njit(cache=True)
