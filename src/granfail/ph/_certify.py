@@ -77,49 +77,95 @@ def potentials(indptr, indices, cost, n_nodes, start, max_pops_per_node):
 
 
 @nb.njit(cache=True)
-def gain_violations(a, b, da_q, db_q, q, pa, pb, tol, per_row, b_order, b_births_sorted):
-    """Pairs whose residual arc ``A_i -> B_j`` has a negative reduced cost under potentials ``pa, pb``.
+def gain_violations_bucketed(a, b, da_q, db_q, q, pa, pb, tol, per_row, n_groups):
+    """Pairs whose residual arc ``A_i -> B_j`` has a negative reduced cost under potentials ``pa, pb``,
+    found with a search pruned by the potentials.
 
-    The arc exists for pairs with gain ``w = da^q + db^q - |a_i - b_j|^q > 0`` and costs ``-w``;
-    its reduced cost is ``-w + pa[i] - pb[j]``. Returns up to ``per_row`` most violated pairs per
-    row of ``a``. A positive gain needs ``|a_i - b_j| < (da_i^q + max db^q)^(1/q)``, so only the
-    points of ``b`` whose birth lies within that of ``a_i`` are scanned (``b_order`` sorts ``b``
-    by birth, ``b_births_sorted`` are the sorted births).
+    The reduced cost of ``A_i -> B_j`` is ``d^q - alpha_i - beta_j`` with ``alpha_i = da_i^q - pa_i``
+    and ``beta_j = db_j^q + pb_j`` (``d = |a_i - b_j|``), so a violation needs
+    ``d^q < alpha_i + beta_j`` as well as ``d^q < da_i^q + db_j^q`` (positive gain). The points
+    of ``b`` are split into ``n_groups`` groups by ``beta`` (each sorted by birth); in a group
+    with largest ``beta`` ``B`` and largest ``db^q`` ``D`` only the points within
+    ``min(alpha_i + B, da_i^q + D)^(1/q)`` of ``a_i`` in both coordinates can be violated, so
+    only that birth window is scanned. Each scanned pair gets the exact test (negative reduced
+    cost and positive gain); the window is widened by a relative margin far above rounding.
     """
     n, m = a.shape[0], b.shape[0]
     out_i = np.empty(n * per_row, np.int64)
     out_j = np.empty(n * per_row, np.int64)
     best = np.empty(per_row)
     best_j = np.empty(per_row, np.int64)
-    k = 0
-    dbq_max = 0.0
+    beta = np.empty(m)
     for j in range(m):
-        if db_q[j] > dbq_max:
-            dbq_max = db_q[j]
+        beta[j] = db_q[j] + pb[j]
+    by_beta = np.argsort(beta)
+    g = max(1, min(n_groups, m))
+    bounds = np.empty(g + 1, np.int64)
+    for t in range(g + 1):
+        bounds[t] = (t * m) // g
+    # Within each group: sorted by birth.
+    order = np.empty(m, np.int64)
+    births = np.empty(m)
+    deaths = np.empty(m)
+    gbeta = np.empty(g)
+    gdbq = np.empty(g)
+    for t in range(g):
+        s, e = bounds[t], bounds[t + 1]
+        idx = by_beta[s:e]
+        sub = np.argsort(b[idx, 0])
+        mb = -np.inf
+        md = 0.0
+        for r in range(e - s):
+            j = idx[sub[r]]
+            order[s + r] = j
+            births[s + r] = b[j, 0]
+            deaths[s + r] = b[j, 1]
+            if beta[j] > mb:
+                mb = beta[j]
+            if db_q[j] > md:
+                md = db_q[j]
+        gbeta[t] = mb
+        gdbq[t] = md
+    k = 0
     for i in range(n):
         for t in range(per_row):
             best[t] = -tol
             best_j[t] = -1
-        reach = (da_q[i] + dbq_max) ** (1.0 / q) * (1.0 + 1e-12)
-        lo = np.searchsorted(b_births_sorted, a[i, 0] - reach, side="left")
-        hi = np.searchsorted(b_births_sorted, a[i, 0] + reach, side="right")
-        for s in range(lo, hi):
-            j = b_order[s]
-            d0 = abs(a[i, 0] - b[j, 0])
-            d1 = abs(a[i, 1] - b[j, 1])
-            d = d0 if d0 > d1 else d1
-            w = da_q[i] + db_q[j] - (d * d if q == 2.0 else d**q)
-            if w <= 0.0:
+        alpha = da_q[i] - pa[i]
+        ai0 = a[i, 0]
+        ai1 = a[i, 1]
+        for t in range(g):
+            s, e = bounds[t], bounds[t + 1]
+            if e <= s:
                 continue
-            red = -w + pa[i] - pb[j]
-            if red < best[per_row - 1]:
-                t = per_row - 1
-                while t > 0 and best[t - 1] > red:
-                    best[t] = best[t - 1]
-                    best_j[t] = best_j[t - 1]
-                    t -= 1
-                best[t] = red
-                best_j[t] = j
+            bound = alpha + gbeta[t]
+            bg = da_q[i] + gdbq[t]
+            if bg < bound:
+                bound = bg
+            if not (bound > 0.0):
+                continue
+            reach = bound ** (1.0 / q) * (1.0 + 1e-9)
+            lo = s + np.searchsorted(births[s:e], ai0 - reach, side="left")
+            hi = s + np.searchsorted(births[s:e], ai0 + reach, side="right")
+            for r in range(lo, hi):
+                d1 = abs(ai1 - deaths[r])
+                if d1 > reach:
+                    continue
+                j = order[r]
+                d0 = abs(ai0 - births[r])
+                d = d0 if d0 > d1 else d1
+                w = da_q[i] + db_q[j] - (d * d if q == 2.0 else d**q)
+                if w <= 0.0:
+                    continue
+                red = -w + pa[i] - pb[j]
+                if red < best[per_row - 1]:
+                    u = per_row - 1
+                    while u > 0 and best[u - 1] > red:
+                        best[u] = best[u - 1]
+                        best_j[u] = best_j[u - 1]
+                        u -= 1
+                    best[u] = red
+                    best_j[u] = j
         for t in range(per_row):
             if best_j[t] >= 0:
                 out_i[k] = i

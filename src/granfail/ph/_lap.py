@@ -192,3 +192,66 @@ def sparse_lap(indptr, indices, cost, n, warm, col_init, v_init):
             done[c] = False
             pred[c] = -1
     return col_of_row, v, True
+
+
+@nb.njit(cache=True)
+def diagram_csr(n, m, ia, ib, dist_q, da_q, db_q, dpi, dpj):
+    """CSR arrays of the square diagram-matching problem, rows' columns in increasing order.
+
+    Rows ``0..n-1`` (points of ``a``) hold the pairs ``(ia, ib)`` (sorted by ``(ia, ib)``) at
+    ``dist_q``, then their diagonal column ``m + i`` at ``da_q[i]``; rows ``n + j`` (diagonal
+    copies of ``b``) hold column ``j`` at ``db_q[j]``, then the columns ``m + dpi`` of the
+    diagonal pairs with ``dpj == j`` (``(dpi, dpj)`` sorted by ``(dpi, dpj)``) at cost 0. The
+    same arrays as a global sort of all entries, built with counting sorts.
+    """
+    N = n + m
+    E = ia.size
+    F = dpi.size
+    indptr = np.zeros(N + 1, np.int64)
+    for e in range(E):
+        indptr[ia[e] + 1] += 1
+    for i in range(n):
+        indptr[i + 1] += 1
+    for j in range(m):
+        indptr[n + j + 1] += 1
+    for f in range(F):
+        indptr[n + dpj[f] + 1] += 1
+    for r in range(N):
+        indptr[r + 1] += indptr[r]
+    fill = indptr[:N].copy()
+    indices = np.empty(indptr[N], np.int64)
+    cost = np.empty(indptr[N])
+    for e in range(E):
+        r = ia[e]
+        indices[fill[r]] = ib[e]
+        cost[fill[r]] = dist_q[e]
+        fill[r] += 1
+    for i in range(n):
+        indices[fill[i]] = m + i
+        cost[fill[i]] = da_q[i]
+        fill[i] += 1
+    for j in range(m):
+        r = n + j
+        indices[fill[r]] = j
+        cost[fill[r]] = db_q[j]
+        fill[r] += 1
+    for f in range(F):
+        r = n + dpj[f]
+        indices[fill[r]] = m + dpi[f]
+        cost[fill[r]] = 0.0
+        fill[r] += 1
+    return indptr, indices, cost
+
+
+@nb.njit(cache=True)
+def row_duals(indptr, indices, cost, col_of_row, v):
+    """Implied row potentials ``u_i = c(i, x_i) - v(x_i)`` of an assignment (matched edges tight)."""
+    n = col_of_row.size
+    u = np.empty(n)
+    for i in range(n):
+        j = col_of_row[i]
+        for k in range(indptr[i], indptr[i + 1]):
+            if indices[k] == j:
+                u[i] = cost[k] - v[j]
+                break
+    return u

@@ -114,19 +114,14 @@ def _essential_part(ea: np.ndarray, eb: np.ndarray, q: float | None) -> float:
 
 def _knn_candidates(a: np.ndarray, b: np.ndarray, da: np.ndarray, db: np.ndarray, q: float, k: int):
     """The ``k`` nearest partners of each point in the other diagram (both ways), kept if they pass the test."""
-    pairs = []
-    for x, y, flip in ((a, b, False), (b, a, True)):
+    from ._knn import merge_knn_pairs
+
+    idx = []
+    for x, y in ((a, b), (b, a)):
         kk = min(k, y.shape[0])
-        _, idx = cKDTree(y).query(x, k=kk, p=np.inf)
-        idx = idx.reshape(x.shape[0], kk)
-        src = np.repeat(np.arange(x.shape[0]), kk)
-        pairs.append(np.stack([idx.ravel(), src], 1) if flip else np.stack([src, idx.ravel()], 1))
-    p = np.concatenate(pairs)
-    key = _unique_keys(p[:, 0] * b.shape[0] + p[:, 1])
-    p = np.stack([key // b.shape[0], key % b.shape[0]], 1)
-    dist = np.max(np.abs(a[p[:, 0]] - b[p[:, 1]]), axis=1)
-    keep = dist**q <= da[p[:, 0]] ** q + db[p[:, 1]] ** q
-    return p[keep, 0], p[keep, 1]
+        _, ix = cKDTree(y).query(x, k=kk, p=np.inf)
+        idx.append(np.ascontiguousarray(ix.reshape(x.shape[0], kk), dtype=np.int64))
+    return merge_knn_pairs(a, b, da, db, float(q), idx[0], idx[1])
 
 
 def _solve_sparse(a, b, da, db, q, ia, ib, diag_i, diag_j, warm=None):
@@ -136,31 +131,29 @@ def _solve_sparse(a, b, da, db, q, ia, ib, diag_i, diag_j, warm=None):
     then diagonal copies of the points of ``a``. Returns the column of each row and the duals
     ``(u, v)``.
     """
-    from ._lap import sparse_lap
+    from ._lap import diagram_csr, row_duals, sparse_lap
 
     n, m = a.shape[0], b.shape[0]
-    key = _unique_keys(ia * m + ib)
-    ia, ib = key // m, key % m
-    dkey = _unique_keys(np.concatenate([ia, diag_i]) * m + np.concatenate([ib, diag_j]))
-    dpi, dpj = dkey // m, dkey % m
+    if ia.size > 1 and not np.all(ia[1:] * m + ib[1:] > ia[:-1] * m + ib[:-1]):
+        key = _unique_keys(ia * m + ib)
+        ia, ib = key // m, key % m
+    if diag_i.size:
+        dkey = _unique_keys(np.concatenate([ia, diag_i]) * m + np.concatenate([ib, diag_j]))
+        dpi, dpj = dkey // m, dkey % m
+    else:
+        dpi, dpj = ia, ib
     dist = np.max(np.abs(a[ia] - b[ib]), axis=1)
-    rows = np.concatenate([ia, np.arange(n), n + np.arange(m), n + dpj])
-    cols = np.concatenate([ib, m + np.arange(n), np.arange(m), m + dpi])
-    cost = np.concatenate([dist**q, da**q, db**q, np.zeros(dkey.size)])
-    order = np.argsort(rows * (n + m) + cols)
-    rows, cols, cost = rows[order], cols[order], cost[order]
-    indptr = np.zeros(n + m + 1, np.int64)
-    np.cumsum(np.bincount(rows, minlength=n + m), out=indptr[1:])
+    indptr, indices, cost = diagram_csr(n, m, ia.astype(np.int64), ib.astype(np.int64), dist**q,
+                                        da**q, db**q, dpi.astype(np.int64), dpj.astype(np.int64))
     if warm is None:
         z = np.zeros(n + m, np.int64)
-        col_of_row, v, ok = sparse_lap(indptr, cols.astype(np.int64), cost, n + m, False, z, z.astype(float))
+        col_of_row, v, ok = sparse_lap(indptr, indices, cost, n + m, False, z, z.astype(float))
     else:
-        col_of_row, v, ok = sparse_lap(indptr, cols.astype(np.int64), cost, n + m, True, warm[0], warm[1])
+        col_of_row, v, ok = sparse_lap(indptr, indices, cost, n + m, True, warm[0], warm[1])
     if not ok:  # cannot happen: all points to the diagonal is always a perfect matching
         raise RuntimeError("internal error: the sparse diagram-matching graph has no perfect matching")
     # Implied row duals: the matched edges are tight.
-    k = np.searchsorted(rows * (n + m) + cols, np.arange(n + m) * (n + m) + col_of_row)
-    u = cost[k] - v[col_of_row]
+    u = row_duals(indptr, indices, cost, col_of_row, v)
     return col_of_row, u, v
 
 
@@ -208,7 +201,7 @@ def _exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 24,
     added to the candidates and the assignment is solved again. If no proof is reached in
     ``max_rounds``, it solves on the provably sufficient pruned graph instead.
     """
-    from ._certify import gain_violations, potentials
+    from ._certify import gain_violations_bucketed, potentials
 
     n, m = a.shape[0], b.shape[0]
     da = 0.5 * np.abs(a[:, 0] - a[:, 1])
@@ -221,8 +214,6 @@ def _exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 24,
     tol = 1e-12 * max(float(da_q.max()), float(db_q.max()), 1e-300)
     ia, ib = _knn_candidates(a, b, da, db, q, k)
     empty = np.zeros(0, np.int64)
-    b_order = np.argsort(b[:, 0], kind="stable")
-    b_births = b[b_order, 0].copy()
     certified = False
     warm = None
     for _ in range(max_rounds):
@@ -240,8 +231,7 @@ def _exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 24,
         pi, ok = potentials(indptr, indices, cost, n + m + 1, start, 1000)
         if not ok:  # cannot happen for an optimal assignment; take the safe path
             break
-        vi, vj = gain_violations(a, b, da_q, db_q, q, pi[1:1 + n], pi[1 + n:], tol, 32,
-                                 b_order, b_births)
+        vi, vj = gain_violations_bucketed(a, b, da_q, db_q, q, pi[1:1 + n], pi[1 + n:], tol, 32, 16)
         if vi.size == 0:
             certified = True
             break
