@@ -3,8 +3,8 @@
 Preparation (stated, since it changes the packing): beads on a jittered lattice in the column are
 settled under gravity with moduli softened 1000x (time step scaled by the Rayleigh criterion),
 beads whose centre ends above ``H`` are removed, and the moduli are then raised in steps of 10x
-(1e-3 -> 1e-2 -> 1e-1 -> 1), relaxing after each step, so that contact forces never jump by more
-than 10x. The result is cached as ``benchmarks/data/<name>.npz``; the cache is the input of every
+(1e-3 -> 1e-2 -> 1e-1 -> 1), relaxing after each step until the median bead speed is below
+``REST_SPEED`` (at most 0.15 s per stage), so that contact forces never jump by more than 10x. The result is cached as ``benchmarks/data/<name>.npz``; the cache is the input of every
 benchmark run, so timings compare like with like.
 """
 
@@ -19,6 +19,8 @@ from granfail import Bodies, Simulator, scenes
 
 DATA = Path(__file__).parent / "data"
 DT_REFERENCE = 5e-7
+#: Median bead speed (m/s) below which a stage of the preparation counts as at rest.
+REST_SPEED = 1e-3
 
 
 def column_scene(column_diameter: float = 1.49, youngs_scale: float = 1.0):
@@ -42,7 +44,7 @@ def prepare(name: str, column_diameter: float, n_target: int, *, seed: int = 0, 
         v = float(np.median(np.linalg.norm(sim.snapshot(contacts=False).velocities, axis=1)))
         if verbose and k % 10 == 0:
             print(f"  settling t = {sim.time:.3f} s, median speed {v:.2e} m/s", flush=True)
-        if v < 1e-3:
+        if v < REST_SPEED:
             break
     snap = sim.snapshot(contacts=False)
     above = np.flatnonzero((snap.positions[:, 2] > height) & (snap.kinds == 0))
@@ -53,10 +55,18 @@ def prepare(name: str, column_diameter: float, n_target: int, *, seed: int = 0, 
         stiff = current.scaled_stiffness(10.0)  # 10x stiffer than the last stage
         dt = DT_REFERENCE * np.sqrt(1.0 / scale)
         sim = Simulator.create("numba", stiff.replace(bodies=_at_rest(stiff.bodies)), dt=dt)
-        sim.step(int(4e-3 / dt))
+        # relax until the bed is at rest again (median bead speed), at most 0.15 s per stage
+        block = int(2e-3 / dt)
+        for _ in range(75):
+            sim.step(block)
+            snap = sim.snapshot(contacts=False)
+            speed = float(np.median(np.linalg.norm(snap.velocities, axis=1)))
+            if speed < REST_SPEED:
+                break
         current = sim.current_scene()
         if verbose:
-            print(f"  stiffness x{scale:g}: {int(4e-3 / dt)} steps, t = {time.perf_counter() - t0:.0f} s", flush=True)
+            print(f"  stiffness x{scale:g}: relaxed {sim.time:.3f} s, median speed {speed:.1e} m/s, "
+                  f"t = {time.perf_counter() - t0:.0f} s", flush=True)
     bodies = current.bodies
     DATA.mkdir(exist_ok=True)
     path = DATA / f"{name}.npz"
