@@ -46,6 +46,7 @@ def test_protocol_runs_on_liggghts(lig_run):
     assert abs(stress["balance_error"]) < 1e-2 * stress["weight"]
     rf = RunFile(path)
     assert rf.finished and rf.backend == "liggghts"
+    assert rf.config["backend"] == "liggghts"  # the stored config reproduces this run
     assert len(rf.snapshot_info()) >= 2
     snap = rf.snapshot(0)  # the bed at rest, as the pull starts
     assert len(snap.contacts) > summary["n_beads"] and snap.n_bodies == summary["n_beads"] + 1

@@ -95,6 +95,9 @@ class PulloutRun:
         A folder that already holds a run file is refused unless ``overwrite`` (a long run
         is not to be lost to a repeated command; resume it instead).
         """
+        if backend is not None:
+            # the stored config must name the backend that ran, so that it reproduces the run
+            cfg = {**cfg, "backend": backend}
         cfg = _config.validate(cfg)
         plan = make_plan(cfg, backend)
         out_dir = Path(out_dir)
