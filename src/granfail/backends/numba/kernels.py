@@ -231,26 +231,18 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
                 ry = x[k, 1] - wall_p[wi, 1]
                 rho2 = rx * rx + ry * ry
                 inner = wall_r[wi] - rad[k]
+                enx = 0.0
+                eny = 0.0
+                enz = 0.0
                 if inner > 0.0 and rho2 < inner * inner:
                     # clearly inside: no contact (skips the square root for most bodies)
-                    if wdelta[k, wi] == 0.0:
-                        continue
-                    for c in range(3):
-                        wxi[k, wi, c] = 0.0
-                        wfn[k, wi, c] = 0.0
-                        wft[k, wi, c] = 0.0
-                    wdelta[k, wi] = 0.0
-                    wslide[k, wi] = False
-                    continue
-                rho = math.sqrt(rho2)
-                dist = wall_r[wi] - rho
-                if rho > 0.0:
-                    enx = -rx / rho
-                    eny = -ry / rho
+                    dist = rad[k]
                 else:
-                    enx = 0.0
-                    eny = 0.0
-                enz = 0.0
+                    rho = math.sqrt(rho2)
+                    dist = wall_r[wi] - rho
+                    if rho > 0.0:
+                        enx = -rx / rho
+                        eny = -ry / rho
             if dist >= rad[k]:
                 if wdelta[k, wi] == 0.0:
                     continue
