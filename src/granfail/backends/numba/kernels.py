@@ -36,6 +36,9 @@ ERR_THROUGH_WALL = 4
 FLAG_REBUILD = -1  # not an error: the next drift leaves the neighbour list's validity region
 
 WALL_PLANE = 0
+#: Columns of the per-pair gather row: force on i (3), torque on i (3), torque on j (3),
+#: overlap / smaller radius (1).
+PG_WIDTH = 10
 WALL_CYLINDER = 1
 
 
@@ -103,7 +106,7 @@ def _contact(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, c, 
 
 @njit(cache=True, parallel=True)
 def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time, dt,
-                   pi, pj, pxi, pfn, pft, pdelta, pslide, ptor_i, ptor_j,
+                   pi, pj, pxi, pfn, pft, pdelta, pslide, pg,
                    csr_off, csr_pair, csr_side,
                    wall_type, wall_p, wall_n, wall_r, wall_mat, wxi, wfn, wft, wdelta, wslide,
                    coef, mu, friction, shear_update, max_overlap, f, tq, err, errval):
@@ -126,8 +129,8 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
                 pxi[p, c] = 0.0
                 pfn[p, c] = 0.0
                 pft[p, c] = 0.0
-                ptor_i[p, c] = 0.0
-                ptor_j[p, c] = 0.0
+            for c in range(PG_WIDTH):
+                pg[p, c] = 0.0
             pdelta[p] = 0.0
             pslide[p] = False
             continue
@@ -137,8 +140,9 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
             for c in range(3):
                 pfn[p, c] = 0.0
                 pft[p, c] = 0.0
-                ptor_i[p, c] = 0.0
-                ptor_j[p, c] = 0.0
+            for c in range(PG_WIDTH - 1):
+                pg[p, c] = 0.0
+            pg[p, PG_WIDTH - 1] = np.inf  # coincident centres: flagged by the gather
             pslide[p] = False
             continue
         rinv = 1.0 / r
@@ -167,12 +171,17 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
         tor1 = eny * ft3 - enz * ft2
         tor2 = enz * ft1 - enx * ft3
         tor3 = enx * ft2 - eny * ft1
-        ptor_i[p, 0] = -cri * tor1
-        ptor_i[p, 1] = -cri * tor2
-        ptor_i[p, 2] = -cri * tor3
-        ptor_j[p, 0] = -crj * tor1
-        ptor_j[p, 1] = -crj * tor2
-        ptor_j[p, 2] = -crj * tor3
+        # what the gather needs, packed in one row (one or two cache lines per contact)
+        pg[p, 0] = pfn[p, 0] + ft1
+        pg[p, 1] = pfn[p, 1] + ft2
+        pg[p, 2] = pfn[p, 2] + ft3
+        pg[p, 3] = -cri * tor1
+        pg[p, 4] = -cri * tor2
+        pg[p, 5] = -cri * tor3
+        pg[p, 6] = -crj * tor1
+        pg[p, 7] = -crj * tor2
+        pg[p, 8] = -crj * tor3
+        pg[p, 9] = delta / min(rad[i], rad[j])
 
     n = x.shape[0]
     nwalls = wall_type.shape[0]
@@ -192,30 +201,26 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
         tz = 0.0
         for e in range(csr_off[k], csr_off[k + 1]):
             p = csr_pair[e]
-            if pdelta[p] <= 0.0:
+            ratio = pg[p, 9]  # overlap / smaller radius; 0 when apart
+            if ratio <= 0.0:
                 continue
-            other = pj[p] if csr_side[e] == 0 else pi[p]
-            limit = max_overlap * min(rad[k], rad[other])
-            if pdelta[p] > limit:
-                if pdelta[p] >= rad[k] + rad[other]:
-                    code = ERR_COINCIDENT
-                else:
-                    code = ERR_OVERLAP
-                val = pdelta[p] / min(rad[k], rad[other])
+            if ratio > max_overlap:
+                code = ERR_COINCIDENT if ratio == np.inf else ERR_OVERLAP
+                val = ratio
             if csr_side[e] == 0:
-                fx += pfn[p, 0] + pft[p, 0]
-                fy += pfn[p, 1] + pft[p, 1]
-                fz += pfn[p, 2] + pft[p, 2]
-                tx += ptor_i[p, 0]
-                ty += ptor_i[p, 1]
-                tz += ptor_i[p, 2]
+                fx += pg[p, 0]
+                fy += pg[p, 1]
+                fz += pg[p, 2]
+                tx += pg[p, 3]
+                ty += pg[p, 4]
+                tz += pg[p, 5]
             else:
-                fx -= pfn[p, 0] + pft[p, 0]
-                fy -= pfn[p, 1] + pft[p, 1]
-                fz -= pfn[p, 2] + pft[p, 2]
-                tx += ptor_j[p, 0]
-                ty += ptor_j[p, 1]
-                tz += ptor_j[p, 2]
+                fx -= pg[p, 0]
+                fy -= pg[p, 1]
+                fz -= pg[p, 2]
+                tx += pg[p, 6]
+                ty += pg[p, 7]
+                tz += pg[p, 8]
         for wi in range(nwalls):
             if wall_type[wi] == WALL_PLANE:
                 nx = wall_n[wi, 0]
@@ -309,7 +314,7 @@ def _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
 def run_chunk(nsteps, step0, dt, skin_half_sq,
               x, v, w, f, tq, x_ref, rad, mass, inv_mass, inv_inertia, mat,
               ext0, extrate, ext_t0, gravity,
-              pi, pj, pxi, pfn, pft, pdelta, pslide, ptor_i, ptor_j, csr_off, csr_pair, csr_side,
+              pi, pj, pxi, pfn, pft, pdelta, pslide, pg, csr_off, csr_pair, csr_side,
               wall_type, wall_p, wall_n, wall_r, wall_mat, wxi, wfn, wft, wdelta, wslide,
               coef, mu, friction, max_overlap, err, errval):
     """Take up to ``nsteps`` velocity-Verlet steps.
@@ -333,7 +338,7 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
                 x[k, c] += dt * v[k, c]
         time = (step0 + s + 1) * dt
         compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time, dt,
-                       pi, pj, pxi, pfn, pft, pdelta, pslide, ptor_i, ptor_j, csr_off, csr_pair, csr_side,
+                       pi, pj, pxi, pfn, pft, pdelta, pslide, pg, csr_off, csr_pair, csr_side,
                        wall_type, wall_p, wall_n, wall_r, wall_mat, wxi, wfn, wft, wdelta, wslide,
                        coef, mu, friction, True, max_overlap, f, tq, err, errval)
         for k in prange(n):

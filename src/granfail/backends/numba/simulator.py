@@ -22,7 +22,7 @@ _ERROR_NAMES = {K.ERR_NONFINITE: "force (non-finite)", K.ERR_OVERLAP: "overlap",
 # Arrays that make up the state; save_state copies them, restore_state puts them back.
 _BODY_ARRAYS = ("x", "v", "w", "f", "tq", "x_ref", "rad", "mass", "mat", "kind", "ext0", "extrate", "ext_t0",
                 "wxi", "wfn", "wft", "wdelta", "wslide")
-_PAIR_ARRAYS = ("pi", "pj", "pxi", "pfn", "pft", "pdelta", "pslide", "ptor_i", "ptor_j",
+_PAIR_ARRAYS = ("pi", "pj", "pxi", "pfn", "pft", "pdelta", "pslide", "pg",
                 "csr_off", "csr_pair", "csr_side")
 
 
@@ -155,19 +155,18 @@ class NumbaSimulator(Simulator):
         # History and the last per-contact results move with their pair: a touching pair is always
         # in the new list, so a snapshot taken right after a rebuild still shows every contact.
         if self.pi.shape[0]:
-            old = np.hstack([self.pxi, self.pfn, self.pft, self.ptor_i, self.ptor_j,
+            old = np.hstack([self.pxi, self.pfn, self.pft, self.pg,
                              self.pdelta[:, None], self.pslide[:, None].astype(float)])
         else:
-            old = np.zeros((0, 17))
+            old = np.zeros((0, 11 + K.PG_WIDTH))
         data = K.carry_pairs(self.pi, self.pj, old, new_i, new_j, n)
         self.pi, self.pj = new_i, new_j
         self.pxi = np.ascontiguousarray(data[:, 0:3])
         self.pfn = np.ascontiguousarray(data[:, 3:6])
         self.pft = np.ascontiguousarray(data[:, 6:9])
-        self.ptor_i = np.ascontiguousarray(data[:, 9:12])
-        self.ptor_j = np.ascontiguousarray(data[:, 12:15])
-        self.pdelta = np.ascontiguousarray(data[:, 15])
-        self.pslide = data[:, 16] != 0.0
+        self.pg = np.ascontiguousarray(data[:, 9:9 + K.PG_WIDTH])
+        self.pdelta = np.ascontiguousarray(data[:, 9 + K.PG_WIDTH])
+        self.pslide = data[:, 10 + K.PG_WIDTH] != 0.0
         self.csr_off, self.csr_pair, self.csr_side = K.build_csr(new_i, new_j, n)
         self.x_ref = self.x.copy()
         self.rebuilds = getattr(self, "rebuilds", 0) + 1
@@ -178,7 +177,7 @@ class NumbaSimulator(Simulator):
         K.compute_forces(self.x, self.v, self.w, self.rad, self.mass, self.mat, self.ext0, self.extrate,
                          self.ext_t0, self._gravity, self.time, self.options.dt,
                          self.pi, self.pj, self.pxi, self.pfn, self.pft, self.pdelta, self.pslide,
-                         self.ptor_i, self.ptor_j, self.csr_off, self.csr_pair, self.csr_side,
+                         self.pg, self.csr_off, self.csr_pair, self.csr_side,
                          self._wall_type, self._wall_p, self._wall_n, self._wall_r, self._wall_mat,
                          self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
                          self._coef, self._mu, self._friction, shear_update,
@@ -228,8 +227,8 @@ class NumbaSimulator(Simulator):
                 chunk, self._step, self.options.dt, half_sq,
                 self.x, self.v, self.w, self.f, self.tq, self.x_ref, self.rad, self.mass, self.inv_mass,
                 self.inv_inertia, self.mat, self.ext0, self.extrate, self.ext_t0, self._gravity,
-                self.pi, self.pj, self.pxi, self.pfn, self.pft, self.pdelta, self.pslide, self.ptor_i,
-                self.ptor_j, self.csr_off, self.csr_pair, self.csr_side,
+                self.pi, self.pj, self.pxi, self.pfn, self.pft, self.pdelta, self.pslide, self.pg,
+                self.csr_off, self.csr_pair, self.csr_side,
                 self._wall_type, self._wall_p, self._wall_n, self._wall_r, self._wall_mat,
                 self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
                 self._coef, self._mu, self._friction,
@@ -393,7 +392,7 @@ class NumbaSimulator(Simulator):
         pair_keep = keep[self.pi] & keep[self.pj]
         self.pi = new_index[self.pi[pair_keep]]
         self.pj = new_index[self.pj[pair_keep]]
-        for name in ("pxi", "pfn", "pft", "ptor_i", "ptor_j", "pdelta", "pslide"):
+        for name in ("pxi", "pfn", "pft", "pg", "pdelta", "pslide"):
             setattr(self, name, getattr(self, name)[pair_keep])
         for name in _BODY_ARRAYS:
             setattr(self, name, getattr(self, name)[keep].copy())
