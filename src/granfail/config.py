@@ -194,20 +194,24 @@ def defaults() -> dict[str, Any]:
 
 # Presets name only what they change from the defaults. The costs and deviations they buy are
 # measured by benchmarks/tradeoff.py (see BENCHMARKS.md and docs/protocol.md).
+# Reference geometry (D_c = 1.49 D_i, H = 4.18 D_i, 5 mm beads) at reduced cost: softened moduli
+# with the time step scaled by the Rayleigh criterion, a fast pour and a fast pull. Shared by the
+# demo and by every run of the study grid.
+_REDUCED_COST: dict[str, Any] = {
+    # Moduli / 1000 over-compressed the contacts at the reference column's failure force
+    # (overlaps of a quarter radius, a blow-up); / 333 keeps them below about 0.15 r.
+    "scene": {"youngs_scale": 3e-3},
+    # One thread: runs may share a 2-core machine (study runs go side by side), and parallel
+    # start-up costs more than it gains there (BENCHMARKS.md).
+    "simulation": {"threads": 1},
+    "fill": {"mass_flow_rate": 1.0},
+    "relax": {"ke_threshold": 1e-5, "max_time": 1.0, "rattler_wait": 0.02},
+    "pull": {"rate": 40.0, "out_rise": 0.5},
+}
+
 PRESETS: dict[str, dict[str, Any]] = {
-    # Reference geometry (D_c = 1.49 D_i, H = 4.18 D_i, 5 mm beads) at reduced cost: moduli / 1000
-    # with the time step scaled by the Rayleigh criterion, a fast pour and a fast pull.
-    "demo": {
-        # Moduli / 1000 over-compressed the contacts at the reference column's failure force
-        # (overlaps of a quarter radius, a blow-up); / 333 keeps them below about 0.15 r.
-        "scene": {"youngs_scale": 3e-3},
-        # One thread: on a shared 2-core machine two threads ran the Numba kernels ~10x slower.
-        "simulation": {"threads": 1},
-        "fill": {"mass_flow_rate": 1.0},
-        "relax": {"ke_threshold": 1e-5, "max_time": 1.0, "rattler_wait": 0.02},
-        "pull": {"rate": 40.0, "out_rise": 0.5},
-        "output": {"sample_interval": 0.05, "snapshot_every_force": 2.0, "checkpoint_wall_s": 30.0},
-    },
+    "demo": {**copy.deepcopy(_REDUCED_COST),
+             "output": {"sample_interval": 0.05, "snapshot_every_force": 2.0, "checkpoint_wall_s": 30.0}},
     # Full fidelity: SPEC Table 1, dt = 5e-7 s, r = 1 N/s.
     "reference": {
         "scene": {"youngs_scale": 1.0},
@@ -216,15 +220,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         "output": {"map_forces": [0.0, 5.0, 10.0, 20.0]},
     },
     # Base of the SPEC section 7 grid (see granfail.study.STUDY_GRID): demo cost per run.
-    "study": {
-        "scene": {"youngs_scale": 3e-3},
-        # Runs of a study run side by side, one thread each.
-        "simulation": {"threads": 1},
-        "fill": {"mass_flow_rate": 1.0},
-        "relax": {"ke_threshold": 1e-5, "max_time": 1.0, "rattler_wait": 0.02},
-        "pull": {"rate": 40.0, "out_rise": 0.5},
-        "output": {"sample_interval": 0.05, "snapshot_every_force": 0.0, "checkpoint_wall_s": 60.0},
-    },
+    "study": {**copy.deepcopy(_REDUCED_COST),
+              "output": {"sample_interval": 0.05, "snapshot_every_force": 0.0, "checkpoint_wall_s": 60.0}},
 }
 
 

@@ -49,11 +49,7 @@ def plot_road_to_failure(run_file: str | Path, path: str | Path) -> Path:
     for ax in axes[-1]:
         ax.set_xlabel("F_p / F_0")
     fig.suptitle(f"{Path(run_file).parent.name}: dotted first motion, dashed escape", fontsize=9)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_force_map(run_file: str | Path, path: str | Path, index: int = -1, component: str = "normal_z") -> Path:
@@ -75,6 +71,13 @@ def plot_force_map(run_file: str | Path, path: str | Path, index: int = -1, comp
     ax.set_xlabel("r / D_i")
     ax.set_ylabel("z / D_i")
     ax.set_title(f"F_p = {sc.to_force(m['F_p']):.3g} F_0", fontsize=9)
+    return _save(fig, path)
+
+
+def _save(fig, path: str | Path) -> Path:
+    """Lay out, write as PNG (120 dpi) and close a figure."""
+    import matplotlib.pyplot as plt
+
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)

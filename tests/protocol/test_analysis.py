@@ -45,3 +45,12 @@ def test_cli_analyse(small_run, tmp_path, capsys):
     assert (tmp_path / "t.csv").exists()
     with pytest.raises(SystemExit):
         main(["analyse"])
+
+
+def test_plots_of_a_run(small_run, tmp_path):
+    from granfail.plots import plot_force_map, plot_road_to_failure
+
+    _, path, _ = small_run
+    for out in (plot_road_to_failure(path, tmp_path / "road.png"), plot_force_map(path, tmp_path / "map.png")):
+        data = out.read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000

@@ -49,7 +49,6 @@ class NumbaSimulator(Simulator):
         self._setup_walls()
         self._gravity = np.array(scene.gravity, dtype=float)
         self._step = 0
-        self._names: dict[str, int] = {}
         self._init_bodies(scene.bodies)
         for force in scene.external_forces:
             self.set_external_force(force, _recompute=False)
