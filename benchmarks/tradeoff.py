@@ -107,7 +107,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--quick", action="store_true", help="a reduced set that fits in about an hour here")
     p.add_argument("--height", type=float, default=2.0, help="bed height H in D_i (default 2.0)")
-    p.add_argument("--youngs", type=float, nargs="*", default=[1e-2, 1e-3])
+    p.add_argument("--youngs", type=float, nargs="*", default=[1e-1, 1e-2, 1e-3])
     p.add_argument("--rates", type=float, nargs="*", default=[200.0, 40.0, 10.0, 3.0, 1.0])
     p.add_argument("--skins", type=float, nargs="*", default=[0.4, 1.0], help="skins in bead diameters")
     p.add_argument("--base-youngs", type=float, default=1e-3, help="packing the rates and skins vary from")
@@ -135,13 +135,21 @@ def main() -> None:
         for row in ex.map(full_run, jobs):
             print(json.dumps(row), flush=True)
             rows.append(row)
+        # (modulus scale, job): the rates vary from the base packing; every other modulus is
+        # pulled at the slowest rate too, so the moduli are compared where the rate no longer
+        # dominates. The most faithful variant affordable: the stiffest packing, slowest rate.
         source = str(out / f"Y{1 / a.base_youngs:g}" / protocol.RUN_FILE)
-        forks = [(f"Y/{1 / a.base_youngs:g} rate {r:g}", source, r, str(out / f"rate{r:g}"))
-                 for r in a.rates if r != a.base_rate]
-        # The most faithful variant affordable: the stiffest packing pulled at the slowest rate.
+        planned = [(a.base_youngs, (f"Y/{1 / a.base_youngs:g} rate {r:g}", source, r, str(out / f"rate{r:g}")))
+                   for r in a.rates if r != a.base_rate]
         stiff, slow = max(a.youngs), min(a.rates)
         faithful = f"Y/{1 / stiff:g} rate {slow:g}"
-        forks.append((faithful, str(out / f"Y{1 / stiff:g}" / protocol.RUN_FILE), slow, str(out / "faithful")))
+        for y in a.youngs:
+            if y != a.base_youngs:
+                planned.append((y, (f"Y/{1 / y:g} rate {slow:g}", str(out / f"Y{1 / y:g}" / protocol.RUN_FILE),
+                                    slow, str(out / f"Y{1 / y:g}_rate{slow:g}"))))
+        # Longest first (steps ~ sqrt(scale) / rate), so that the workers finish together.
+        planned.sort(key=lambda p: -math.sqrt(p[0]) / p[1][2])
+        forks = [job for _, job in planned]
         for row in ex.map(fork_run, forks):
             print(json.dumps(row), flush=True)
             rows.append(row)

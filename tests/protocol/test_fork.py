@@ -35,3 +35,16 @@ def test_fork_refuses_packing_keys(small_run, tmp_path):
     _, path, _ = small_run
     with pytest.raises(ConfigError, match="a fork can only change pull.*, output.* keys"):
         protocol.fork(path, tmp_path / "x", {"scene.fill_height": 2.0})
+
+
+def test_pull_progress_shows_an_eta_bound_then_the_way_out(small_run, tmp_path, capsys):
+    # Before escape the end is unknown (the failure force is the measurement): the bar runs to
+    # pull.max_force with an upper-bound ETA; after escape it follows the rise to "out".
+    _, path, _ = small_run
+    summary = protocol.fork(path, tmp_path / "bar", {}, progress=True)
+    assert summary["status"] == "escaped"
+    err = capsys.readouterr().err
+    pull = [line for line in err.replace("\r", "\n").splitlines() if line.lstrip().startswith("pull:")]
+    out = [line for line in err.replace("\r", "\n").splitlines() if line.lstrip().startswith("escape:")]
+    assert pull and all("ETA<=" in line and "/500 F0" in line for line in pull), pull[-1:]
+    assert out and "D_i rise" in out[-1] and "ETA " in out[-1], out[-1:]

@@ -380,7 +380,14 @@ class PulloutRun:
             self._maps.append((maps, {"F_p": fp, "F_p_target_F0": float(forces[st["next_map"]]),
                                       "time": snap.time, "step": snap.step}))
             st["next_map"] += 1
-        self._bar_update(fp / f0, plan.sample_block, rise_Di=(z - self.detector.z0) / plan.geometry.intruder_diameter)
+        rise_di = (z - self.detector.z0) / plan.geometry.intruder_diameter
+        if self._bar is not None and self._bar.phase == "pull" and self.detector.escape is not None:
+            self._close_bar()
+            self._open_bar("pull")
+        if self.detector.escape is None:
+            self._bar_update(fp / f0, plan.sample_block, rise_Di=rise_di)
+        else:
+            self._bar_update(rise_di, plan.sample_block)
         bottom = z - 0.5 * plan.geometry.intruder_diameter
         out = bottom > ev["packing"]["bed_height"] + self._pc("out_height") * plan.geometry.intruder_diameter
         out_rise = self._pc("out_rise") * plan.geometry.intruder_diameter
@@ -403,6 +410,19 @@ class PulloutRun:
             self._next_phase("done")
 
     # ---------------------------------------------------------------------------- helpers
+    def _rise(self) -> float:
+        """The intruder's rise since the start of the pull (m)."""
+        snap = self.sim.snapshot(contacts=False)
+        return float(snap.positions[snap.index_of("intruder"), 2]) - self.state["events"]["pull_start"]["z0"]
+
+    def _rise_to_out(self) -> float:
+        """Rise (m) from the start of the pull at which the intruder counts as out (after escape)."""
+        g, ev = self.plan.geometry, self.state["events"]
+        z_out = ev["packing"]["bed_height"] + (self._pc("out_height") + 0.5) * g.intruder_diameter
+        rise = z_out - ev["pull_start"]["z0"]
+        out_rise = self._pc("out_rise") * g.intruder_diameter
+        return min(rise, out_rise) if out_rise > 0 else rise
+
     def pull_force(self, time: float) -> float:
         """``F_p = r (t - t_0)`` at ``time`` (0 before the pull), held after escape if so configured."""
         ev = self.state["events"]
@@ -467,11 +487,19 @@ class PulloutRun:
         if phase == "fill":
             self._bar = PhaseProgress("fill", self.plan.n_target, "beads", self.progress_enabled, st["n_inserted"])
         elif phase in ("settle", "relax"):
+            # Settling and relaxing end when the bed is at rest, at most after relax.max_time.
             self._bar = PhaseProgress(phase, self.plan.config["relax"]["max_time"], "s", self.progress_enabled,
-                                      self.sim.time - st["phase_start"])
-        else:
+                                      self.sim.time - st["phase_start"], bound=True)
+        elif "escape" not in st["events"]:
+            # The failure force is what the run measures, so it is not known ahead: the bar runs
+            # to the cap pull.max_force and its ETA is an upper bound.
             f0 = st["events"]["F0_N"]
-            self._bar = PhaseProgress("pull", None, "F0", self.progress_enabled, self.pull_force(self.sim.time) / f0)
+            self._bar = PhaseProgress("pull", self._pc("max_force"), "F0", self.progress_enabled,
+                                      self.pull_force(self.sim.time) / f0, bound=True)
+        else:
+            # After escape the end is a known rise (out of the bed), reached at the intruder's pace.
+            self._bar = PhaseProgress("escape", self._rise_to_out() / self.plan.geometry.intruder_diameter,
+                                      "D_i rise", self.progress_enabled, self._rise() / self.plan.geometry.intruder_diameter)
 
     def _bar_update(self, value: float, steps: int, **postfix: Any) -> None:
         if self._bar is not None:
