@@ -41,13 +41,22 @@ def test_snapshots_do_not_change_the_trajectory(backend):
 
 
 def test_same_seed_same_run_and_thread_count_does_not_matter():
+    # One thread adds pair forces as it goes, several gather them per body: the same sums in the
+    # same order, so trajectories and every stored contact result agree to the last bit.
     finals = []
     for seed, threads in ((3, 1), (3, 2), (4, 1)):
         sim = make("numba", small_column(n_side=4, layers=3, seed=seed), dt=soft_dt(), threads=threads)
         sim.step(2000)
-        finals.append(sim.snapshot().positions)
-    np.testing.assert_array_equal(finals[0], finals[1])
-    assert not np.array_equal(finals[0], finals[2])
+        finals.append(sim.snapshot())
+    a, b = finals[0], finals[1]
+    assert len(a.contacts) > 20 and len(a.wall_contacts) > 10
+    np.testing.assert_array_equal(a.positions, b.positions)
+    np.testing.assert_array_equal(a.angular_velocities, b.angular_velocities)
+    for name in ("normal_force", "tangential_force", "overlap", "sliding"):
+        np.testing.assert_array_equal(getattr(a.contacts, name), getattr(b.contacts, name))
+        np.testing.assert_array_equal(getattr(a.wall_contacts, name), getattr(b.wall_contacts, name))
+    np.testing.assert_array_equal(a.wall_forces, b.wall_forces)
+    assert not np.array_equal(a.positions, finals[2].positions)
 
 
 def test_add_and_remove_bodies_keep_history_and_names():

@@ -8,10 +8,12 @@ times dt and then projected onto the contact plane, the Coulomb test compares th
 damping. Integration is velocity Verlet with the forces evaluated at half-step velocities (the
 LAMMPS/LIGGGHTS ``nve/sphere`` order).
 
-Parallelism: forces are computed once per pair into per-pair arrays (parallel over pairs), then
-each body gathers its pairs in a fixed order through a CSR index (parallel over bodies). No two
-threads write the same memory, and the summation order does not depend on the thread count, so
-results are bit-identical for any number of threads.
+Parallelism: with several threads, forces are computed once per pair into per-pair rows
+(parallel over pairs), then each body gathers its pairs in pair order through a CSR index
+(parallel over bodies), so no two threads write the same memory. One thread adds each pair's
+force to both bodies as it goes, in the same order, which skips the rows and the gather. Either
+way every body sums the same terms in the same order, so results are bit-identical for any
+number of threads.
 """
 
 from __future__ import annotations
@@ -104,102 +106,180 @@ def _contact(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, c, 
     return fn, ft1, ft2, ft3, sliding, xi0, xi1, xi2
 
 
+@njit(cache=True, inline="always")
+def _pair_geometry(x, rad, i, j):
+    """Centre offset ``x_i - x_j``, squared distance and radius sum of pair (i, j)."""
+    dx = x[i, 0] - x[j, 0]
+    dy = x[i, 1] - x[j, 1]
+    dz = x[i, 2] - x[j, 2]
+    return dx, dy, dz, dx * dx + dy * dy + dz * dz, rad[i] + rad[j]
+
+
+@njit(cache=True, inline="always")
+def _end_pair(p, pxi, pfn, pft, pdelta, pslide, pg):
+    """Surfaces apart: a contact that existed ends, its history and results are zeroed (pairs
+    that were apart already hold zeros, so the stores are skipped for them)."""
+    if pdelta[p] != 0.0:
+        for c in range(3):
+            pxi[p, c] = 0.0
+            pfn[p, c] = 0.0
+            pft[p, c] = 0.0
+        for c in range(PG_WIDTH):
+            pg[p, c] = 0.0
+        pdelta[p] = 0.0
+        pslide[p] = False
+
+
+@njit(cache=True, inline="always")
+def _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, rad, mass, mat, pxi, pfn, pft, pdelta, pslide,
+                coef, mu, friction, shear_update, dt, store):
+    """Force of the touching pair p (centres apart): updates its history and overlap, stores its
+    snapshot results when ``store``; returns the force on i and the torques on i and j."""
+    r = math.sqrt(r2)
+    rinv = 1.0 / r
+    enx = dx * rinv
+    eny = dy * rinv
+    enz = dz * rinv
+    delta = radsum - r
+    cri = rad[i] - 0.5 * delta
+    crj = rad[j] - 0.5 * delta
+    a = mat[i]
+    b = mat[j]
+    fn, ft1, ft2, ft3, sl, pxi[p, 0], pxi[p, 1], pxi[p, 2] = _contact(
+        enx, eny, enz, delta,
+        v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
+        cri * w[i, 0] + crj * w[j, 0], cri * w[i, 1] + crj * w[j, 1], cri * w[i, 2] + crj * w[j, 2],
+        rad[i] * rad[j] / radsum, mass[i] * mass[j] / (mass[i] + mass[j]),
+        coef[a, b], mu[a, b], friction, shear_update, dt, pxi[p, 0], pxi[p, 1], pxi[p, 2])
+    fnx = fn * enx
+    fny = fn * eny
+    fnz = fn * enz
+    pdelta[p] = delta
+    if store:
+        pfn[p, 0] = fnx
+        pfn[p, 1] = fny
+        pfn[p, 2] = fnz
+        pft[p, 0] = ft1
+        pft[p, 1] = ft2
+        pft[p, 2] = ft3
+        pslide[p] = sl
+    tor1 = eny * ft3 - enz * ft2
+    tor2 = enz * ft1 - enx * ft3
+    tor3 = enx * ft2 - eny * ft1
+    return (fnx + ft1, fny + ft2, fnz + ft3, -cri * tor1, -cri * tor2, -cri * tor3,
+            -crj * tor1, -crj * tor2, -crj * tor3, delta / min(rad[i], rad[j]))
+
+
 @njit(cache=True, parallel=True)
 def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time, dt,
                    pi, pj, pxi, pfn, pft, pdelta, pslide, pg,
                    csr_off, csr_pair, csr_side,
                    wall_type, wall_p, wall_n, wall_r, wall_mat, wxi, wfn, wft, wdelta, wslide,
-                   coef, mu, friction, shear_update, max_overlap, f, tq, err, errval):
-    """Forces and torques on every body; per-contact results are stored for snapshots."""
-    npairs = pi.shape[0]
-    for p in prange(npairs):
-        i = pi[p]
-        j = pj[p]
-        dx = x[i, 0] - x[j, 0]
-        dy = x[i, 1] - x[j, 1]
-        dz = x[i, 2] - x[j, 2]
-        r2 = dx * dx + dy * dy + dz * dz
-        radsum = rad[i] + rad[j]
-        if r2 >= radsum * radsum:
-            # surfaces apart: a contact that existed ends and its history is deleted (pairs that
-            # were apart already hold zeros: skipping the stores halves the cost of this loop)
-            if pdelta[p] == 0.0:
-                continue
-            for c in range(3):
-                pxi[p, c] = 0.0
-                pfn[p, c] = 0.0
-                pft[p, c] = 0.0
-            for c in range(PG_WIDTH):
-                pg[p, c] = 0.0
-            pdelta[p] = 0.0
-            pslide[p] = False
-            continue
-        r = math.sqrt(r2)
-        if r == 0.0:
-            pdelta[p] = radsum
-            for c in range(3):
-                pfn[p, c] = 0.0
-                pft[p, c] = 0.0
-            for c in range(PG_WIDTH - 1):
-                pg[p, c] = 0.0
-            pg[p, PG_WIDTH - 1] = np.inf  # coincident centres: flagged by the gather
-            pslide[p] = False
-            continue
-        rinv = 1.0 / r
-        enx = dx * rinv
-        eny = dy * rinv
-        enz = dz * rinv
-        delta = radsum - r
-        cri = rad[i] - 0.5 * delta
-        crj = rad[j] - 0.5 * delta
-        a = mat[i]
-        b = mat[j]
-        fn, ft1, ft2, ft3, sl, pxi[p, 0], pxi[p, 1], pxi[p, 2] = _contact(
-            enx, eny, enz, delta,
-            v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
-            cri * w[i, 0] + crj * w[j, 0], cri * w[i, 1] + crj * w[j, 1], cri * w[i, 2] + crj * w[j, 2],
-            rad[i] * rad[j] / radsum, mass[i] * mass[j] / (mass[i] + mass[j]),
-            coef[a, b], mu[a, b], friction, shear_update, dt, pxi[p, 0], pxi[p, 1], pxi[p, 2])
-        pfn[p, 0] = fn * enx
-        pfn[p, 1] = fn * eny
-        pfn[p, 2] = fn * enz
-        pft[p, 0] = ft1
-        pft[p, 1] = ft2
-        pft[p, 2] = ft3
-        pdelta[p] = delta
-        pslide[p] = sl
-        tor1 = eny * ft3 - enz * ft2
-        tor2 = enz * ft1 - enx * ft3
-        tor3 = enx * ft2 - eny * ft1
-        # what the gather needs, packed in one row (one or two cache lines per contact)
-        pg[p, 0] = pfn[p, 0] + ft1
-        pg[p, 1] = pfn[p, 1] + ft2
-        pg[p, 2] = pfn[p, 2] + ft3
-        pg[p, 3] = -cri * tor1
-        pg[p, 4] = -cri * tor2
-        pg[p, 5] = -cri * tor3
-        pg[p, 6] = -crj * tor1
-        pg[p, 7] = -crj * tor2
-        pg[p, 8] = -crj * tor3
-        pg[p, 9] = delta / min(rad[i], rad[j])
+                   coef, mu, friction, shear_update, max_overlap, serial, store, f, tq, err, errval):
+    """Forces and torques on every body.
 
+    ``serial`` (one thread): each pair's force is added to both bodies as it is computed.
+    Otherwise the pairs are computed in parallel into the packed rows ``pg`` and every body
+    gathers its own through the CSR index. Both add, for each body, gravity and the external
+    force first, then its pairs in pair order, then its walls: the same sums in the same order,
+    so the two give bit-identical results. Per-contact results for snapshots are stored only
+    when ``store`` (the force history ``pxi`` and overlaps ``pdelta`` always).
+    """
+    npairs = pi.shape[0]
     n = x.shape[0]
+    if serial:
+        for k in range(n):
+            f[k, 0] = mass[k] * gravity[0]
+            f[k, 1] = mass[k] * gravity[1]
+            f[k, 2] = mass[k] * gravity[2]
+            if ext_t0[k] == ext_t0[k]:  # NaN start time means: no external force on this body
+                ramp = max(time - ext_t0[k], 0.0)
+                f[k, 0] += ext0[k, 0] + extrate[k, 0] * ramp
+                f[k, 1] += ext0[k, 1] + extrate[k, 1] * ramp
+                f[k, 2] += ext0[k, 2] + extrate[k, 2] * ramp
+            tq[k, 0] = 0.0
+            tq[k, 1] = 0.0
+            tq[k, 2] = 0.0
+            err[k] = ERR_NONE
+            errval[k] = 0.0
+        for p in range(npairs):
+            i = pi[p]
+            j = pj[p]
+            dx, dy, dz, r2, radsum = _pair_geometry(x, rad, i, j)
+            if r2 >= radsum * radsum:
+                _end_pair(p, pxi, pfn, pft, pdelta, pslide, pg)
+                continue
+            if r2 == 0.0:
+                pdelta[p] = radsum
+                err[i] = ERR_COINCIDENT
+                err[j] = ERR_COINCIDENT
+                errval[i] = np.inf
+                errval[j] = np.inf
+                continue
+            gx, gy, gz, ti1, ti2, ti3, tj1, tj2, tj3, ratio = _pair_force(
+                p, i, j, dx, dy, dz, r2, radsum, x, v, w, rad, mass, mat, pxi, pfn, pft, pdelta, pslide,
+                coef, mu, friction, shear_update, dt, store)
+            if ratio > max_overlap:
+                err[i] = ERR_OVERLAP
+                err[j] = ERR_OVERLAP
+                errval[i] = ratio
+                errval[j] = ratio
+            f[i, 0] += gx
+            f[i, 1] += gy
+            f[i, 2] += gz
+            tq[i, 0] += ti1
+            tq[i, 1] += ti2
+            tq[i, 2] += ti3
+            f[j, 0] -= gx
+            f[j, 1] -= gy
+            f[j, 2] -= gz
+            tq[j, 0] += tj1
+            tq[j, 1] += tj2
+            tq[j, 2] += tj3
+    else:
+        for p in prange(npairs):
+            i = pi[p]
+            j = pj[p]
+            dx, dy, dz, r2, radsum = _pair_geometry(x, rad, i, j)
+            if r2 >= radsum * radsum:
+                _end_pair(p, pxi, pfn, pft, pdelta, pslide, pg)
+                continue
+            if r2 == 0.0:
+                pdelta[p] = radsum
+                for c in range(PG_WIDTH - 1):
+                    pg[p, c] = 0.0
+                pg[p, PG_WIDTH - 1] = np.inf  # coincident centres: flagged by the gather
+                continue
+            (pg[p, 0], pg[p, 1], pg[p, 2], pg[p, 3], pg[p, 4], pg[p, 5], pg[p, 6], pg[p, 7], pg[p, 8],
+             pg[p, 9]) = _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, rad, mass, mat, pxi, pfn, pft,
+                                     pdelta, pslide, coef, mu, friction, shear_update, dt, store)
+
     nwalls = wall_type.shape[0]
     for k in prange(n):
-        code = ERR_NONE
-        val = 0.0
-        fx = mass[k] * gravity[0]
-        fy = mass[k] * gravity[1]
-        fz = mass[k] * gravity[2]
-        if ext_t0[k] == ext_t0[k]:  # NaN start time means: no external force on this body
-            ramp = max(time - ext_t0[k], 0.0)
-            fx += ext0[k, 0] + extrate[k, 0] * ramp
-            fy += ext0[k, 1] + extrate[k, 1] * ramp
-            fz += ext0[k, 2] + extrate[k, 2] * ramp
-        tx = 0.0
-        ty = 0.0
-        tz = 0.0
-        for e in range(csr_off[k], csr_off[k + 1]):
+        if serial:
+            code = err[k]
+            val = errval[k]
+            fx = f[k, 0]
+            fy = f[k, 1]
+            fz = f[k, 2]
+            tx = tq[k, 0]
+            ty = tq[k, 1]
+            tz = tq[k, 2]
+        else:
+            code = ERR_NONE
+            val = 0.0
+            fx = mass[k] * gravity[0]
+            fy = mass[k] * gravity[1]
+            fz = mass[k] * gravity[2]
+            if ext_t0[k] == ext_t0[k]:
+                ramp = max(time - ext_t0[k], 0.0)
+                fx += ext0[k, 0] + extrate[k, 0] * ramp
+                fy += ext0[k, 1] + extrate[k, 1] * ramp
+                fz += ext0[k, 2] + extrate[k, 2] * ramp
+            tx = 0.0
+            ty = 0.0
+            tz = 0.0
+        for e in range(csr_off[k], csr_off[k + 1] if not serial else csr_off[k]):
             p = csr_pair[e]
             ratio = pg[p, 9]  # overlap / smaller radius; 0 when apart
             if ratio <= 0.0:
@@ -273,14 +353,15 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
                 enx, eny, enz, delta, v[k, 0], v[k, 1], v[k, 2],
                 cr * w[k, 0], cr * w[k, 1], cr * w[k, 2], rad[k], mass[k],
                 coef[a, b], mu[a, b], friction, shear_update, dt, wxi[k, wi, 0], wxi[k, wi, 1], wxi[k, wi, 2])
-            wfn[k, wi, 0] = fn * enx
-            wfn[k, wi, 1] = fn * eny
-            wfn[k, wi, 2] = fn * enz
-            wft[k, wi, 0] = ft1
-            wft[k, wi, 1] = ft2
-            wft[k, wi, 2] = ft3
             wdelta[k, wi] = delta
-            wslide[k, wi] = sl
+            if store:
+                wfn[k, wi, 0] = fn * enx
+                wfn[k, wi, 1] = fn * eny
+                wfn[k, wi, 2] = fn * enz
+                wft[k, wi, 0] = ft1
+                wft[k, wi, 1] = ft2
+                wft[k, wi, 2] = ft3
+                wslide[k, wi] = sl
             fx += fn * enx + ft1
             fy += fn * eny + ft2
             fz += fn * enz + ft3
@@ -316,12 +397,14 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
               ext0, extrate, ext_t0, gravity,
               pi, pj, pxi, pfn, pft, pdelta, pslide, pg, csr_off, csr_pair, csr_side,
               wall_type, wall_p, wall_n, wall_r, wall_mat, wxi, wfn, wft, wdelta, wslide,
-              coef, mu, friction, max_overlap, err, errval):
+              coef, mu, friction, max_overlap, serial, err, errval):
     """Take up to ``nsteps`` velocity-Verlet steps.
 
     Returns ``(steps_taken, status)``: ``STATUS_DONE``, ``STATUS_REBUILD`` (the next drift would
     move a body more than half the skin from its position at the last neighbour-list build; the
     caller rebuilds and calls again) or ``STATUS_ERROR`` (see ``err``/``errval`` per body).
+    Per-contact results for snapshots are stored at the last step only (``serial``: see
+    :func:`compute_forces`); a chunk that returns early for a rebuild is followed by another.
     """
     n = x.shape[0]
     hdt = 0.5 * dt
@@ -340,7 +423,7 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
         compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time, dt,
                        pi, pj, pxi, pfn, pft, pdelta, pslide, pg, csr_off, csr_pair, csr_side,
                        wall_type, wall_p, wall_n, wall_r, wall_mat, wxi, wfn, wft, wdelta, wslide,
-                       coef, mu, friction, True, max_overlap, f, tq, err, errval)
+                       coef, mu, friction, True, max_overlap, serial, s == nsteps - 1, f, tq, err, errval)
         for k in prange(n):
             for c in range(3):
                 v[k, c] += hdt * f[k, c] * inv_mass[k]

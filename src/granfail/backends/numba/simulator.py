@@ -180,7 +180,8 @@ class NumbaSimulator(Simulator):
                          self._wall_type, self._wall_p, self._wall_n, self._wall_r, self._wall_mat,
                          self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
                          self._coef, self._mu, self._friction, shear_update,
-                         self.options.max_overlap_fraction, self.f, self.tq, self.err, self.errval)
+                         self.options.max_overlap_fraction, self.threads == 1, True,
+                         self.f, self.tq, self.err, self.errval)
         self._raise_if_error()
 
     def _set_threads(self) -> None:
@@ -231,7 +232,7 @@ class NumbaSimulator(Simulator):
                 self._wall_type, self._wall_p, self._wall_n, self._wall_r, self._wall_mat,
                 self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
                 self._coef, self._mu, self._friction,
-                self.options.max_overlap_fraction, self.err, self.errval)
+                self.options.max_overlap_fraction, self.threads == 1, self.err, self.errval)
             self._step += int(taken)
             remaining -= int(taken)
             if status == K.STATUS_REBUILD:
