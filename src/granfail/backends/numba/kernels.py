@@ -174,7 +174,8 @@ def _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, rad, mass, mat, pxi, p
 def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time, dt,
                    pi, pj, pxi, pfn, pft, pdelta, pslide, pg,
                    csr_off, csr_pair, csr_side,
-                   wall_type, wall_p, wall_n, wall_r, wall_mat, wxi, wfn, wft, wdelta, wslide,
+                   wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list,
+                   wxi, wfn, wft, wdelta, wslide,
                    coef, mu, friction, shear_update, max_overlap, serial, store, f, tq, err, errval):
     """Forces and torques on every body.
 
@@ -254,7 +255,6 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
              pg[p, 9]) = _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, rad, mass, mat, pxi, pfn, pft,
                                      pdelta, pslide, coef, mu, friction, shear_update, dt, store)
 
-    nwalls = wall_type.shape[0]
     for k in prange(n):
         if serial:
             code = err[k]
@@ -301,7 +301,8 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
                 tx += pg[p, 6]
                 ty += pg[p, 7]
                 tz += pg[p, 8]
-        for wi in range(nwalls):
+        for e in range(wall_off[k], wall_off[k + 1]):  # the walls body k may touch (in wall order)
+            wi = wall_list[e]
             if wall_type[wi] == WALL_PLANE:
                 nx = wall_n[wi, 0]
                 ny = wall_n[wi, 1]
@@ -396,7 +397,7 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
               x, v, w, f, tq, x_ref, rad, mass, inv_mass, inv_inertia, mat,
               ext0, extrate, ext_t0, gravity,
               pi, pj, pxi, pfn, pft, pdelta, pslide, pg, csr_off, csr_pair, csr_side,
-              wall_type, wall_p, wall_n, wall_r, wall_mat, wxi, wfn, wft, wdelta, wslide,
+              wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list, wxi, wfn, wft, wdelta, wslide,
               coef, mu, friction, max_overlap, serial, err, errval):
     """Take up to ``nsteps`` velocity-Verlet steps.
 
@@ -422,7 +423,8 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
         time = (step0 + s + 1) * dt
         compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time, dt,
                        pi, pj, pxi, pfn, pft, pdelta, pslide, pg, csr_off, csr_pair, csr_side,
-                       wall_type, wall_p, wall_n, wall_r, wall_mat, wxi, wfn, wft, wdelta, wslide,
+                       wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list,
+                       wxi, wfn, wft, wdelta, wslide,
                        coef, mu, friction, True, max_overlap, serial, s == nsteps - 1, f, tq, err, errval)
         for k in prange(n):
             for c in range(3):
@@ -561,6 +563,43 @@ def carry_pairs(old_i, old_j, old_data, new_i, new_j, n):
             for c in range(old_data.shape[1]):
                 out[b, c] = old_data[a, c]
     return out
+
+
+@njit(cache=True)
+def build_wall_list(x, rad, wall_type, wall_p, wall_n, wall_r, wdelta, skin):
+    """Per-body index of the walls a body can touch before the next neighbour-list build.
+
+    A body moves less than half the skin between builds, so a wall farther than ``r + skin``
+    from its surface now cannot be reached; bodies touching a wall are always listed. Body k's
+    walls are ``wall_list[wall_off[k]:wall_off[k+1]]``, in wall order.
+    """
+    n = x.shape[0]
+    nw = wall_type.shape[0]
+    off = np.zeros(n + 1, np.int64)
+    near = np.zeros((n, nw), np.bool_)
+    for k in range(n):
+        for wi in range(nw):
+            if wall_type[wi] == WALL_PLANE:
+                dist = ((x[k, 0] - wall_p[wi, 0]) * wall_n[wi, 0] + (x[k, 1] - wall_p[wi, 1]) * wall_n[wi, 1]
+                        + (x[k, 2] - wall_p[wi, 2]) * wall_n[wi, 2])
+            else:
+                rx = x[k, 0] - wall_p[wi, 0]
+                ry = x[k, 1] - wall_p[wi, 1]
+                dist = wall_r[wi] - math.sqrt(rx * rx + ry * ry)
+            # (not dist >= ...) also lists a body with a non-finite position: the step reports it
+            near[k, wi] = not (dist >= rad[k] + skin) or wdelta[k, wi] > 0.0
+            if near[k, wi]:
+                off[k + 1] += 1
+    for k in range(n):
+        off[k + 1] += off[k]
+    walls = np.empty(off[n], np.int64)
+    for k in range(n):
+        e = off[k]
+        for wi in range(nw):
+            if near[k, wi]:
+                walls[e] = wi
+                e += 1
+    return off, walls
 
 
 @njit(cache=True)

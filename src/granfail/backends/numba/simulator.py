@@ -168,7 +168,14 @@ class NumbaSimulator(Simulator):
         self.pslide = data[:, 10 + K.PG_WIDTH] != 0.0
         self.csr_off, self.csr_pair, self.csr_side = K.build_csr(new_i, new_j, n)
         self.x_ref = self.x.copy()
+        self._list_walls()
         self.rebuilds = getattr(self, "rebuilds", 0) + 1
+
+    def _list_walls(self) -> None:
+        """The walls each body can reach before the next rebuild (a function of ``x_ref``)."""
+        self.wall_off, self.wall_list = K.build_wall_list(self.x_ref, self.rad, self._wall_type, self._wall_p,
+                                                          self._wall_n, self._wall_r, self.wdelta,
+                                                          float(self._skin))
 
     def _forces(self, shear_update: bool) -> None:
         """Recompute forces at the current state (after creation or a change of bodies)."""
@@ -178,7 +185,7 @@ class NumbaSimulator(Simulator):
                          self.pi, self.pj, self.pxi, self.pfn, self.pft, self.pdelta, self.pslide,
                          self.pg, self.csr_off, self.csr_pair, self.csr_side,
                          self._wall_type, self._wall_p, self._wall_n, self._wall_r, self._wall_mat,
-                         self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
+                         self.wall_off, self.wall_list, self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
                          self._coef, self._mu, self._friction, shear_update,
                          self.options.max_overlap_fraction, self.threads == 1, True,
                          self.f, self.tq, self.err, self.errval)
@@ -230,7 +237,7 @@ class NumbaSimulator(Simulator):
                 self.pi, self.pj, self.pxi, self.pfn, self.pft, self.pdelta, self.pslide, self.pg,
                 self.csr_off, self.csr_pair, self.csr_side,
                 self._wall_type, self._wall_p, self._wall_n, self._wall_r, self._wall_mat,
-                self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
+                self.wall_off, self.wall_list, self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
                 self._coef, self._mu, self._friction,
                 self.options.max_overlap_fraction, self.threads == 1, self.err, self.errval)
             self._step += int(taken)
@@ -341,6 +348,7 @@ class NumbaSimulator(Simulator):
                           for k, (c, r, t0) in dict(state.get("external", {})).items()}
         self._derive()
         self._skin = float(state["skin"])
+        self._list_walls()
 
     # ---------------------------------------------------------------------- changing bodies
     def add_bodies(self, bodies: Bodies) -> np.ndarray:
