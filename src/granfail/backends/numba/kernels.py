@@ -44,12 +44,12 @@ PG_WIDTH = 10
 WALL_CYLINDER = 1
 
 
-@njit(cache=True, inline="always")
-def _contact(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, c, mu,
+@njit(cache=True, inline="always", error_model="numpy")
+def _contact(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, c0, c1, c2, c3, mu,
              friction, shear_update, dt, xi0, xi1, xi2):
     """Hertz-Mindlin force of one contact.
 
-    ``ws`` is ``cri * omega_i + crj * omega_j``; ``xi`` is the shear history; ``c`` holds the
+    ``ws`` is ``cri * omega_i + crj * omega_j``; ``xi`` is the shear history; ``c0..c3`` are the
     pair-table coefficients ``(4/3 Y*, 8 G*, -2 sqrt(5/6) beta sqrt(2 Y*), -2 sqrt(5/6) beta
     sqrt(8 G*))`` so that ``kn = c0 sqrt(R* d)``, ``kt = c1 sqrt(R* d)`` and the damping
     coefficients ``gamma = c2|c3 sqrt(sqrt(R* d) m*)`` (the SPEC formulas, rearranged to take
@@ -58,14 +58,14 @@ def _contact(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, c, 
     """
     sqrtval = math.sqrt(reff * delta)
     root = math.sqrt(sqrtval * meff)
-    kn = c[0] * sqrtval
-    gamman = c[2] * root
+    kn = c0 * sqrtval
+    gamman = c2 * root
     vn = vrx * enx + vry * eny + vrz * enz
     fn = kn * delta - gamman * vn
     if not friction:
         return fn, 0.0, 0.0, 0.0, False, 0.0, 0.0, 0.0
-    kt = c[1] * sqrtval
-    gammat = c[3] * root
+    kt = c1 * sqrtval
+    gammat = c3 * root
     # relative tangential velocity at the contact point: v_t + en x (cr_i w_i + cr_j w_j)
     vtr1 = vrx - vn * enx + (eny * wsz - enz * wsy)
     vtr2 = vry - vn * eny + (enz * wsx - enx * wsz)
@@ -78,44 +78,39 @@ def _contact(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, c, 
         xi0 -= rsht * enx
         xi1 -= rsht * eny
         xi2 -= rsht * enz
-    shrmag = math.sqrt(xi0 * xi0 + xi1 * xi1 + xi2 * xi2)
-    ft1 = -kt * xi0
-    ft2 = -kt * xi1
-    ft3 = -kt * xi2
-    ft_shear = kt * shrmag
     ft_friction = mu * abs(fn)
-    sliding = False
-    if ft_shear > ft_friction:
-        sliding = True
-        if shrmag != 0.0:
-            ratio = ft_friction / ft_shear
-            ft1 *= ratio
-            ft2 *= ratio
-            ft3 *= ratio
-            xi0 = -ft1 / kt
-            xi1 = -ft2 / kt
-            xi2 = -ft3 / kt
-        else:
-            ft1 = 0.0
-            ft2 = 0.0
-            ft3 = 0.0
-    else:
-        ft1 -= gammat * vtr1
-        ft2 -= gammat * vtr2
-        ft3 -= gammat * vtr3
+    ft_shear = kt * math.sqrt(xi0 * xi0 + xi1 * xi1 + xi2 * xi2)
+    # Coulomb cap without a branch (a quarter of the contacts of a settled bed slide, in no
+    # predictable order): ratio = 1 exactly while sticking (x / x), the cap while sliding; the
+    # floor of the denominator only matters when both forces are zero, where the spring is too.
+    sliding = ft_shear > ft_friction
+    ratio = ft_friction / max(ft_shear, ft_friction, 1e-300)
+    damping = 0.0 if sliding else gammat
+    ft1 = -kt * xi0 * ratio - damping * vtr1
+    ft2 = -kt * xi1 * ratio - damping * vtr2
+    ft3 = -kt * xi2 * ratio - damping * vtr3
+    xi0 *= ratio
+    xi1 *= ratio
+    xi2 *= ratio
     return fn, ft1, ft2, ft3, sliding, xi0, xi1, xi2
 
 
-@njit(cache=True, inline="always")
-def _pair_geometry(x, rad, i, j):
-    """Centre offset ``x_i - x_j``, squared distance and radius sum of pair (i, j)."""
+#: Columns of the per-pair constants ``pk`` (set at each neighbour-list build, see
+#: :func:`pair_constants`): R*, m*, the four pair-table coefficients, mu, r_i + r_j, r_i, r_j,
+#: min(r_i, r_j). One sequential row per pair instead of scattered per-body and table reads.
+PK_WIDTH = 12
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _pair_geometry(x, pk, p, i, j):
+    """Centre offset ``x_i - x_j``, squared distance and radius sum of pair p = (i, j)."""
     dx = x[i, 0] - x[j, 0]
     dy = x[i, 1] - x[j, 1]
     dz = x[i, 2] - x[j, 2]
-    return dx, dy, dz, dx * dx + dy * dy + dz * dz, rad[i] + rad[j]
+    return dx, dy, dz, dx * dx + dy * dy + dz * dz, pk[p, 7]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _end_pair(p, pxi, pfn, pft, pdelta, pslide, pg):
     """Surfaces apart: a contact that existed ends, its history and results are zeroed (pairs
     that were apart already hold zeros, so the stores are skipped for them)."""
@@ -130,9 +125,9 @@ def _end_pair(p, pxi, pfn, pft, pdelta, pslide, pg):
         pslide[p] = False
 
 
-@njit(cache=True, inline="always")
-def _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, rad, mass, mat, pxi, pfn, pft, pdelta, pslide,
-                coef, mu, friction, shear_update, dt, store):
+@njit(cache=True, inline="always", error_model="numpy")
+def _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, pk, pxi, pfn, pft, pdelta, pslide,
+                friction, shear_update, dt, store):
     """Force of the touching pair p (centres apart): updates its history and overlap, stores its
     snapshot results when ``store``; returns the force on i and the torques on i and j."""
     r = math.sqrt(r2)
@@ -141,16 +136,14 @@ def _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, rad, mass, mat, pxi, p
     eny = dy * rinv
     enz = dz * rinv
     delta = radsum - r
-    cri = rad[i] - 0.5 * delta
-    crj = rad[j] - 0.5 * delta
-    a = mat[i]
-    b = mat[j]
+    cri = pk[p, 8] - 0.5 * delta
+    crj = pk[p, 9] - 0.5 * delta
     fn, ft1, ft2, ft3, sl, pxi[p, 0], pxi[p, 1], pxi[p, 2] = _contact(
         enx, eny, enz, delta,
         v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
         cri * w[i, 0] + crj * w[j, 0], cri * w[i, 1] + crj * w[j, 1], cri * w[i, 2] + crj * w[j, 2],
-        rad[i] * rad[j] / radsum, mass[i] * mass[j] / (mass[i] + mass[j]),
-        coef[a, b], mu[a, b], friction, shear_update, dt, pxi[p, 0], pxi[p, 1], pxi[p, 2])
+        pk[p, 0], pk[p, 1], pk[p, 2], pk[p, 3], pk[p, 4], pk[p, 5], pk[p, 6],
+        friction, shear_update, dt, pxi[p, 0], pxi[p, 1], pxi[p, 2])
     fnx = fn * enx
     fny = fn * eny
     fnz = fn * enz
@@ -167,12 +160,35 @@ def _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, rad, mass, mat, pxi, p
     tor2 = enz * ft1 - enx * ft3
     tor3 = enx * ft2 - eny * ft1
     return (fnx + ft1, fny + ft2, fnz + ft3, -cri * tor1, -cri * tor2, -cri * tor3,
-            -crj * tor1, -crj * tor2, -crj * tor3, delta / min(rad[i], rad[j]))
+            -crj * tor1, -crj * tor2, -crj * tor3, delta / pk[p, 10])
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, inline="always", error_model="numpy")
+def _add_pair(i, j, res, f, tq, err, errval, max_overlap):
+    """Add the result ``res`` of :func:`_pair_force` to bodies i and j (and flag an overlap)."""
+    gx, gy, gz, ti1, ti2, ti3, tj1, tj2, tj3, ratio = res
+    if ratio > max_overlap:
+        err[i] = ERR_OVERLAP
+        err[j] = ERR_OVERLAP
+        errval[i] = ratio
+        errval[j] = ratio
+    f[i, 0] += gx
+    f[i, 1] += gy
+    f[i, 2] += gz
+    tq[i, 0] += ti1
+    tq[i, 1] += ti2
+    tq[i, 2] += ti3
+    f[j, 0] -= gx
+    f[j, 1] -= gy
+    f[j, 2] -= gz
+    tq[j, 0] += tj1
+    tq[j, 1] += tj2
+    tq[j, 2] += tj3
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
 def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time, dt,
-                   pi, pj, pxi, pfn, pft, pdelta, pslide, pg,
+                   pi, pj, pk, pxi, pfn, pft, pdelta, pslide, pg,
                    csr_off, csr_pair, csr_side,
                    wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list,
                    wxi, wfn, wft, wdelta, wslide,
@@ -203,45 +219,28 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
             tq[k, 2] = 0.0
             err[k] = ERR_NONE
             errval[k] = 0.0
-        for p in range(npairs):
-            i = pi[p]
-            j = pj[p]
-            dx, dy, dz, r2, radsum = _pair_geometry(x, rad, i, j)
+        for q in range(npairs):
+            p = np.uint64(q)  # unsigned indices: no negative-index wrap-around code
+            i = np.uint64(pi[p])
+            j = np.uint64(pj[p])
+            dx, dy, dz, r2, radsum = _pair_geometry(x, pk, p, i, j)
             if r2 >= radsum * radsum:
                 _end_pair(p, pxi, pfn, pft, pdelta, pslide, pg)
-                continue
-            if r2 == 0.0:
+            elif r2 == 0.0:
                 pdelta[p] = radsum
                 err[i] = ERR_COINCIDENT
                 err[j] = ERR_COINCIDENT
                 errval[i] = np.inf
                 errval[j] = np.inf
-                continue
-            gx, gy, gz, ti1, ti2, ti3, tj1, tj2, tj3, ratio = _pair_force(
-                p, i, j, dx, dy, dz, r2, radsum, x, v, w, rad, mass, mat, pxi, pfn, pft, pdelta, pslide,
-                coef, mu, friction, shear_update, dt, store)
-            if ratio > max_overlap:
-                err[i] = ERR_OVERLAP
-                err[j] = ERR_OVERLAP
-                errval[i] = ratio
-                errval[j] = ratio
-            f[i, 0] += gx
-            f[i, 1] += gy
-            f[i, 2] += gz
-            tq[i, 0] += ti1
-            tq[i, 1] += ti2
-            tq[i, 2] += ti3
-            f[j, 0] -= gx
-            f[j, 1] -= gy
-            f[j, 2] -= gz
-            tq[j, 0] += tj1
-            tq[j, 1] += tj2
-            tq[j, 2] += tj3
+            else:
+                res = _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, pk, pxi, pfn, pft, pdelta, pslide,
+                                  friction, shear_update, dt, store)
+                _add_pair(i, j, res, f, tq, err, errval, max_overlap)
     else:
         for p in prange(npairs):
             i = pi[p]
             j = pj[p]
-            dx, dy, dz, r2, radsum = _pair_geometry(x, rad, i, j)
+            dx, dy, dz, r2, radsum = _pair_geometry(x, pk, p, i, j)
             if r2 >= radsum * radsum:
                 _end_pair(p, pxi, pfn, pft, pdelta, pslide, pg)
                 continue
@@ -252,8 +251,8 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
                 pg[p, PG_WIDTH - 1] = np.inf  # coincident centres: flagged by the gather
                 continue
             (pg[p, 0], pg[p, 1], pg[p, 2], pg[p, 3], pg[p, 4], pg[p, 5], pg[p, 6], pg[p, 7], pg[p, 8],
-             pg[p, 9]) = _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, rad, mass, mat, pxi, pfn, pft,
-                                     pdelta, pslide, coef, mu, friction, shear_update, dt, store)
+             pg[p, 9]) = _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, pk, pxi, pfn, pft,
+                                     pdelta, pslide, friction, shear_update, dt, store)
 
     for k in prange(n):
         if serial:
@@ -353,7 +352,7 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
             fn, ft1, ft2, ft3, sl, wxi[k, wi, 0], wxi[k, wi, 1], wxi[k, wi, 2] = _contact(
                 enx, eny, enz, delta, v[k, 0], v[k, 1], v[k, 2],
                 cr * w[k, 0], cr * w[k, 1], cr * w[k, 2], rad[k], mass[k],
-                coef[a, b], mu[a, b], friction, shear_update, dt, wxi[k, wi, 0], wxi[k, wi, 1], wxi[k, wi, 2])
+                coef[a, b, 0], coef[a, b, 1], coef[a, b, 2], coef[a, b, 3], mu[a, b], friction, shear_update, dt, wxi[k, wi, 0], wxi[k, wi, 1], wxi[k, wi, 2])
             wdelta[k, wi] = delta
             if store:
                 wfn[k, wi, 0] = fn * enx
@@ -382,7 +381,7 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
         errval[k] = val
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
     """Would the next drift take body k more than half the skin from its position at the last
     neighbour-list build?"""
@@ -392,11 +391,11 @@ def _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
     return px * px + py * py + pz * pz > skin_half_sq
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def run_chunk(nsteps, step0, dt, skin_half_sq,
               x, v, w, f, tq, x_ref, rad, mass, inv_mass, inv_inertia, mat,
               ext0, extrate, ext_t0, gravity,
-              pi, pj, pxi, pfn, pft, pdelta, pslide, pg, csr_off, csr_pair, csr_side,
+              pi, pj, pk, pxi, pfn, pft, pdelta, pslide, pg, csr_off, csr_pair, csr_side,
               wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list, wxi, wfn, wft, wdelta, wslide,
               coef, mu, friction, max_overlap, serial, err, errval):
     """Take up to ``nsteps`` velocity-Verlet steps.
@@ -422,7 +421,7 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
                 x[k, c] += dt * v[k, c]
         time = (step0 + s + 1) * dt
         compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time, dt,
-                       pi, pj, pxi, pfn, pft, pdelta, pslide, pg, csr_off, csr_pair, csr_side,
+                       pi, pj, pk, pxi, pfn, pft, pdelta, pslide, pg, csr_off, csr_pair, csr_side,
                        wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list,
                        wxi, wfn, wft, wdelta, wslide,
                        coef, mu, friction, True, max_overlap, serial, s == nsteps - 1, f, tq, err, errval)
@@ -444,7 +443,7 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
     return nsteps, STATUS_DONE
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def build_pairs(x, rad, large, skin):
     """Candidate pairs (i < j, sorted) with centre distance below ``r_i + r_j + skin``.
 
@@ -522,7 +521,7 @@ def build_pairs(x, rad, large, skin):
     return ci[:count][idx].copy(), cj[:count][idx].copy()
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _within(x, rad, k, m, skin):
     """Are bodies k and m closer than the neighbour cut-off ``r_k + r_m + skin``?"""
     cut = rad[k] + rad[m] + skin
@@ -533,7 +532,7 @@ def _within(x, rad, k, m, skin):
     return d2 < cut * cut
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _append(ci, cj, count, a, b):
     """Append the pair (a, b), doubling the arrays when full."""
     if count == ci.shape[0]:
@@ -547,7 +546,25 @@ def _append(ci, cj, count, a, b):
     return ci, cj, count + 1
 
 
-@njit(cache=True)
+def pair_constants(pi, pj, rad, mass, mat, coef, mu):
+    """Per-pair constants (columns: see :data:`PK_WIDTH`), computed with the same floating-point
+    operations the contact would otherwise do per step, so results do not change by a bit."""
+    ri, rj = rad[pi], rad[pj]
+    mi, mj = mass[pi], mass[pj]
+    radsum = ri + rj
+    pk = np.zeros((pi.shape[0], PK_WIDTH))
+    pk[:, 0] = ri * rj / radsum
+    pk[:, 1] = mi * mj / (mi + mj)
+    pk[:, 2:6] = coef[mat[pi], mat[pj]]
+    pk[:, 6] = mu[mat[pi], mat[pj]]
+    pk[:, 7] = radsum
+    pk[:, 8] = ri
+    pk[:, 9] = rj
+    pk[:, 10] = np.minimum(ri, rj)
+    return pk
+
+
+@njit(cache=True, error_model="numpy")
 def carry_pairs(old_i, old_j, old_data, new_i, new_j, n):
     """Rows of ``old_data`` (per-pair history and results) for the new pair list, zero for new pairs.
 
@@ -565,7 +582,7 @@ def carry_pairs(old_i, old_j, old_data, new_i, new_j, n):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def build_wall_list(x, rad, wall_type, wall_p, wall_n, wall_r, wdelta, skin):
     """Per-body index of the walls a body can touch before the next neighbour-list build.
 
@@ -602,7 +619,7 @@ def build_wall_list(x, rad, wall_type, wall_p, wall_n, wall_r, wdelta, skin):
     return off, walls
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def build_csr(pi, pj, n):
     """Per-body index of pairs: body k's pairs are ``csr_pair[csr_off[k]:csr_off[k+1]]``."""
     counts = np.zeros(n + 1, np.int64)

@@ -168,8 +168,13 @@ class NumbaSimulator(Simulator):
         self.pslide = data[:, 10 + K.PG_WIDTH] != 0.0
         self.csr_off, self.csr_pair, self.csr_side = K.build_csr(new_i, new_j, n)
         self.x_ref = self.x.copy()
+        self._pair_constants()
         self._list_walls()
         self.rebuilds = getattr(self, "rebuilds", 0) + 1
+
+    def _pair_constants(self) -> None:
+        """Constants of each listed pair (a function of the pair list and the bodies)."""
+        self.pk = K.pair_constants(self.pi, self.pj, self.rad, self.mass, self.mat, self._coef, self._mu)
 
     def _list_walls(self) -> None:
         """The walls each body can reach before the next rebuild (a function of ``x_ref``)."""
@@ -182,7 +187,7 @@ class NumbaSimulator(Simulator):
         self._set_threads()
         K.compute_forces(self.x, self.v, self.w, self.rad, self.mass, self.mat, self.ext0, self.extrate,
                          self.ext_t0, self._gravity, self.time, self.options.dt,
-                         self.pi, self.pj, self.pxi, self.pfn, self.pft, self.pdelta, self.pslide,
+                         self.pi, self.pj, self.pk, self.pxi, self.pfn, self.pft, self.pdelta, self.pslide,
                          self.pg, self.csr_off, self.csr_pair, self.csr_side,
                          self._wall_type, self._wall_p, self._wall_n, self._wall_r, self._wall_mat,
                          self.wall_off, self.wall_list, self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
@@ -234,7 +239,7 @@ class NumbaSimulator(Simulator):
                 chunk, self._step, self.options.dt, half_sq,
                 self.x, self.v, self.w, self.f, self.tq, self.x_ref, self.rad, self.mass, self.inv_mass,
                 self.inv_inertia, self.mat, self.ext0, self.extrate, self.ext_t0, self._gravity,
-                self.pi, self.pj, self.pxi, self.pfn, self.pft, self.pdelta, self.pslide, self.pg,
+                self.pi, self.pj, self.pk, self.pxi, self.pfn, self.pft, self.pdelta, self.pslide, self.pg,
                 self.csr_off, self.csr_pair, self.csr_side,
                 self._wall_type, self._wall_p, self._wall_n, self._wall_r, self._wall_mat,
                 self.wall_off, self.wall_list, self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
@@ -348,6 +353,7 @@ class NumbaSimulator(Simulator):
                           for k, (c, r, t0) in dict(state.get("external", {})).items()}
         self._derive()
         self._skin = float(state["skin"])
+        self._pair_constants()
         self._list_walls()
 
     # ---------------------------------------------------------------------- changing bodies
