@@ -41,13 +41,17 @@ def test_snapshots_do_not_change_the_trajectory(backend):
 
 
 def test_same_seed_same_run_and_thread_count_does_not_matter():
-    # One thread adds pair forces as it goes, several gather them per body: the same sums in the
-    # same order, so trajectories and every stored contact result agree to the last bit.
+    # Two threads split the bodies into two chunks; the pairs that cross between them are added
+    # at their place in pair order: the same sums in the same order as one thread, so
+    # trajectories and every stored contact result agree to the last bit.
     finals = []
     for seed, threads in ((3, 1), (3, 2), (4, 1)):
         sim = make("numba", small_column(n_side=4, layers=3, seed=seed), dt=soft_dt(), threads=threads)
         sim.step(2000)
         finals.append(sim.snapshot())
+        if threads == 2:
+            crossing = sim._chunks[2]  # pairs computed ahead because they cross the chunks
+            assert len(crossing) > 0 and np.any(sim.pdelta[crossing] > 0)
     a, b = finals[0], finals[1]
     assert len(a.contacts) > 20 and len(a.wall_contacts) > 10
     np.testing.assert_array_equal(a.positions, b.positions)

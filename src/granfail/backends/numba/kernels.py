@@ -8,12 +8,12 @@ times dt and then projected onto the contact plane, the Coulomb test compares th
 damping. Integration is velocity Verlet with the forces evaluated at half-step velocities (the
 LAMMPS/LIGGGHTS ``nve/sphere`` order).
 
-Parallelism: with several threads, forces are computed once per pair into per-pair rows
-(parallel over pairs), then each body gathers its pairs in pair order through a CSR index
-(parallel over bodies), so no two threads write the same memory. One thread adds each pair's
-force to both bodies as it goes, in the same order, which skips the rows and the gather. Either
-way every body sums the same terms in the same order, so results are bit-identical for any
-number of threads.
+Parallelism: the bodies are split into one contiguous chunk per thread; each chunk walks its
+own pairs in order and adds each force to both bodies as it goes, and the few pairs that cross
+into a later chunk are computed beforehand into rows that their second body adds at the right
+place (see :func:`compute_forces`). No two threads write the same memory, and every body sums
+the same terms in the same order whatever the number of threads, so results are bit-identical
+for any thread count.
 """
 
 from __future__ import annotations
@@ -186,43 +186,198 @@ def _add_pair(i, j, res, f, tq, err, errval, max_overlap):
     tq[j, 2] += tj3
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _start_body(k, f, tq, err, errval, mass, gravity, ext0, extrate, ext_t0, time):
+    """Gravity and the external force on body k; no torque and no error yet."""
+    f[k, 0] = mass[k] * gravity[0]
+    f[k, 1] = mass[k] * gravity[1]
+    f[k, 2] = mass[k] * gravity[2]
+    if ext_t0[k] == ext_t0[k]:  # NaN start time means: no external force on this body
+        ramp = max(time - ext_t0[k], 0.0)
+        f[k, 0] += ext0[k, 0] + extrate[k, 0] * ramp
+        f[k, 1] += ext0[k, 1] + extrate[k, 1] * ramp
+        f[k, 2] += ext0[k, 2] + extrate[k, 2] * ramp
+    tq[k, 0] = 0.0
+    tq[k, 1] = 0.0
+    tq[k, 2] = 0.0
+    err[k] = ERR_NONE
+    errval[k] = 0.0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _add_row(k, p, side, pg, f, tq, err, errval, max_overlap):
+    """Add the stored result of a chunk-crossing pair p to body k (``side`` 0: k is i, 1: k is j)."""
+    ratio = pg[p, 9]  # overlap / smaller radius; 0 when apart, inf for coincident centres
+    if ratio <= 0.0:
+        return
+    if ratio == np.inf:
+        err[k] = ERR_COINCIDENT
+        errval[k] = ratio
+        return
+    if ratio > max_overlap:
+        err[k] = ERR_OVERLAP
+        errval[k] = ratio
+    if side == 0:
+        f[k, 0] += pg[p, 0]
+        f[k, 1] += pg[p, 1]
+        f[k, 2] += pg[p, 2]
+        tq[k, 0] += pg[p, 3]
+        tq[k, 1] += pg[p, 4]
+        tq[k, 2] += pg[p, 5]
+    else:
+        f[k, 0] -= pg[p, 0]
+        f[k, 1] -= pg[p, 1]
+        f[k, 2] -= pg[p, 2]
+        tq[k, 0] += pg[p, 6]
+        tq[k, 1] += pg[p, 7]
+        tq[k, 2] += pg[p, 8]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _walls_of_body(k, x, v, w, rad, mass, mat, wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list,
+                   wxi, wfn, wft, wdelta, wslide, coef, mu, friction, shear_update, dt, max_overlap, store,
+                   f, tq, err, errval):
+    """Add body k's wall contacts (after its pairs) and check its force for a blow-up."""
+    code = err[k]
+    val = errval[k]
+    fx = f[k, 0]
+    fy = f[k, 1]
+    fz = f[k, 2]
+    tx = tq[k, 0]
+    ty = tq[k, 1]
+    tz = tq[k, 2]
+    for e in range(wall_off[k], wall_off[k + 1]):  # the walls body k may touch (in wall order)
+        wi = wall_list[e]
+        if wall_type[wi] == WALL_PLANE:
+            nx = wall_n[wi, 0]
+            ny = wall_n[wi, 1]
+            nz = wall_n[wi, 2]
+            dist = ((x[k, 0] - wall_p[wi, 0]) * nx + (x[k, 1] - wall_p[wi, 1]) * ny
+                    + (x[k, 2] - wall_p[wi, 2]) * nz)
+            enx = nx
+            eny = ny
+            enz = nz
+        else:
+            rx = x[k, 0] - wall_p[wi, 0]
+            ry = x[k, 1] - wall_p[wi, 1]
+            rho2 = rx * rx + ry * ry
+            inner = wall_r[wi] - rad[k]
+            enx = 0.0
+            eny = 0.0
+            enz = 0.0
+            if inner > 0.0 and rho2 < inner * inner:
+                # clearly inside: no contact (skips the square root for most bodies)
+                dist = rad[k]
+            else:
+                rho = math.sqrt(rho2)
+                dist = wall_r[wi] - rho
+                if rho > 0.0:
+                    enx = -rx / rho
+                    eny = -ry / rho
+        if dist >= rad[k]:
+            if wdelta[k, wi] == 0.0:
+                continue
+            for c in range(3):
+                wxi[k, wi, c] = 0.0
+                wfn[k, wi, c] = 0.0
+                wft[k, wi, c] = 0.0
+            wdelta[k, wi] = 0.0
+            wslide[k, wi] = False
+            continue
+        if dist <= 0.0:
+            code = ERR_THROUGH_WALL
+            val = dist
+            continue
+        delta = rad[k] - dist
+        if delta > max_overlap * rad[k] and code == ERR_NONE:
+            code = ERR_OVERLAP
+            val = delta / rad[k]
+        cr = rad[k] - 0.5 * delta
+        a = mat[k]
+        b = wall_mat[wi]
+        fn, ft1, ft2, ft3, sl, wxi[k, wi, 0], wxi[k, wi, 1], wxi[k, wi, 2] = _contact(
+            enx, eny, enz, delta, v[k, 0], v[k, 1], v[k, 2],
+            cr * w[k, 0], cr * w[k, 1], cr * w[k, 2], rad[k], mass[k],
+            coef[a, b, 0], coef[a, b, 1], coef[a, b, 2], coef[a, b, 3], mu[a, b],
+            friction, shear_update, dt, wxi[k, wi, 0], wxi[k, wi, 1], wxi[k, wi, 2])
+        wdelta[k, wi] = delta
+        if store:
+            wfn[k, wi, 0] = fn * enx
+            wfn[k, wi, 1] = fn * eny
+            wfn[k, wi, 2] = fn * enz
+            wft[k, wi, 0] = ft1
+            wft[k, wi, 1] = ft2
+            wft[k, wi, 2] = ft3
+            wslide[k, wi] = sl
+        fx += fn * enx + ft1
+        fy += fn * eny + ft2
+        fz += fn * enz + ft3
+        tx += -cr * (eny * ft3 - enz * ft2)
+        ty += -cr * (enz * ft1 - enx * ft3)
+        tz += -cr * (enx * ft2 - eny * ft1)
+    f[k, 0] = fx
+    f[k, 1] = fy
+    f[k, 2] = fz
+    tq[k, 0] = tx
+    tq[k, 1] = ty
+    tq[k, 2] = tz
+    if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fz)) and code == ERR_NONE:
+        code = ERR_NONFINITE
+        val = fx + fy + fz
+    err[k] = code
+    errval[k] = val
+
+
 @njit(cache=True, parallel=True, error_model="numpy")
 def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time, dt,
                    pi, pj, pk, pxi, pfn, pft, pdelta, pslide, pg,
-                   csr_off, csr_pair, csr_side,
+                   chunk_body, chunk_pair, cross, cross_off, cross_pair,
                    wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list,
                    wxi, wfn, wft, wdelta, wslide,
-                   coef, mu, friction, shear_update, max_overlap, serial, store, f, tq, err, errval):
+                   coef, mu, friction, shear_update, max_overlap, store, f, tq, err, errval):
     """Forces and torques on every body.
 
-    ``serial`` (one thread): each pair's force is added to both bodies as it is computed.
-    Otherwise the pairs are computed in parallel into the packed rows ``pg`` and every body
-    gathers its own through the CSR index. Both add, for each body, gravity and the external
-    force first, then its pairs in pair order, then its walls: the same sums in the same order,
-    so the two give bit-identical results. Per-contact results for snapshots are stored only
-    when ``store`` (the force history ``pxi`` and overlaps ``pdelta`` always).
+    The bodies are split into contiguous chunks, one per thread (see :func:`partition`). A chunk
+    owns its bodies and the pairs whose first body it owns. Pairs whose second body lies in a
+    later chunk are computed first, in parallel, into the rows ``pg``; then every chunk, in
+    parallel, starts each of its bodies with gravity and the external force, adds the crossing
+    pairs it receives, walks its own pairs in order (adding each force to both bodies as it is
+    computed, or a crossing pair's row to its first body), and adds each body's walls last. So
+    every body sums the same terms in the same order as one thread walking all pairs does:
+    results are bit-identical for any thread count. Per-contact results for snapshots are
+    stored only when ``store`` (the shear history ``pxi`` and overlaps ``pdelta`` always).
     """
-    npairs = pi.shape[0]
-    n = x.shape[0]
-    if serial:
-        for k in range(n):
-            f[k, 0] = mass[k] * gravity[0]
-            f[k, 1] = mass[k] * gravity[1]
-            f[k, 2] = mass[k] * gravity[2]
-            if ext_t0[k] == ext_t0[k]:  # NaN start time means: no external force on this body
-                ramp = max(time - ext_t0[k], 0.0)
-                f[k, 0] += ext0[k, 0] + extrate[k, 0] * ramp
-                f[k, 1] += ext0[k, 1] + extrate[k, 1] * ramp
-                f[k, 2] += ext0[k, 2] + extrate[k, 2] * ramp
-            tq[k, 0] = 0.0
-            tq[k, 1] = 0.0
-            tq[k, 2] = 0.0
-            err[k] = ERR_NONE
-            errval[k] = 0.0
-        for q in range(npairs):
+    nchunks = chunk_body.shape[0] - 1
+    for e in prange(cross.shape[0]):
+        p = np.uint64(cross[e])
+        i = np.uint64(pi[p])
+        j = np.uint64(pj[p])
+        dx, dy, dz, r2, radsum = _pair_geometry(x, pk, p, i, j)
+        if r2 >= radsum * radsum:
+            _end_pair(p, pxi, pfn, pft, pdelta, pslide, pg)
+        elif r2 == 0.0:
+            pdelta[p] = radsum
+            for c in range(PG_WIDTH - 1):
+                pg[p, c] = 0.0
+            pg[p, PG_WIDTH - 1] = np.inf
+        else:
+            (pg[p, 0], pg[p, 1], pg[p, 2], pg[p, 3], pg[p, 4], pg[p, 5], pg[p, 6], pg[p, 7], pg[p, 8],
+             pg[p, 9]) = _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, pk, pxi, pfn, pft,
+                                     pdelta, pslide, friction, shear_update, dt, store)
+    for t in prange(nchunks):
+        b0 = np.uint64(chunk_body[t])
+        b1 = np.uint64(chunk_body[t + 1])
+        for k in range(b0, b1):
+            _start_body(k, f, tq, err, errval, mass, gravity, ext0, extrate, ext_t0, time)
+            for e in range(cross_off[k], cross_off[k + 1]):  # crossing pairs ending here, in order
+                _add_row(k, cross_pair[e], 1, pg, f, tq, err, errval, max_overlap)
+        for q in range(chunk_pair[t], chunk_pair[t + 1]):
             p = np.uint64(q)  # unsigned indices: no negative-index wrap-around code
             i = np.uint64(pi[p])
             j = np.uint64(pj[p])
+            if j >= b1:
+                _add_row(i, p, 0, pg, f, tq, err, errval, max_overlap)
+                continue
             dx, dy, dz, r2, radsum = _pair_geometry(x, pk, p, i, j)
             if r2 >= radsum * radsum:
                 _end_pair(p, pxi, pfn, pft, pdelta, pslide, pg)
@@ -236,149 +391,10 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
                 res = _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, pk, pxi, pfn, pft, pdelta, pslide,
                                   friction, shear_update, dt, store)
                 _add_pair(i, j, res, f, tq, err, errval, max_overlap)
-    else:
-        for p in prange(npairs):
-            i = pi[p]
-            j = pj[p]
-            dx, dy, dz, r2, radsum = _pair_geometry(x, pk, p, i, j)
-            if r2 >= radsum * radsum:
-                _end_pair(p, pxi, pfn, pft, pdelta, pslide, pg)
-                continue
-            if r2 == 0.0:
-                pdelta[p] = radsum
-                for c in range(PG_WIDTH - 1):
-                    pg[p, c] = 0.0
-                pg[p, PG_WIDTH - 1] = np.inf  # coincident centres: flagged by the gather
-                continue
-            (pg[p, 0], pg[p, 1], pg[p, 2], pg[p, 3], pg[p, 4], pg[p, 5], pg[p, 6], pg[p, 7], pg[p, 8],
-             pg[p, 9]) = _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, pk, pxi, pfn, pft,
-                                     pdelta, pslide, friction, shear_update, dt, store)
-
-    for k in prange(n):
-        if serial:
-            code = err[k]
-            val = errval[k]
-            fx = f[k, 0]
-            fy = f[k, 1]
-            fz = f[k, 2]
-            tx = tq[k, 0]
-            ty = tq[k, 1]
-            tz = tq[k, 2]
-        else:
-            code = ERR_NONE
-            val = 0.0
-            fx = mass[k] * gravity[0]
-            fy = mass[k] * gravity[1]
-            fz = mass[k] * gravity[2]
-            if ext_t0[k] == ext_t0[k]:
-                ramp = max(time - ext_t0[k], 0.0)
-                fx += ext0[k, 0] + extrate[k, 0] * ramp
-                fy += ext0[k, 1] + extrate[k, 1] * ramp
-                fz += ext0[k, 2] + extrate[k, 2] * ramp
-            tx = 0.0
-            ty = 0.0
-            tz = 0.0
-        for e in range(csr_off[k], csr_off[k + 1] if not serial else csr_off[k]):
-            p = csr_pair[e]
-            ratio = pg[p, 9]  # overlap / smaller radius; 0 when apart
-            if ratio <= 0.0:
-                continue
-            if ratio > max_overlap:
-                code = ERR_COINCIDENT if ratio == np.inf else ERR_OVERLAP
-                val = ratio
-            if csr_side[e] == 0:
-                fx += pg[p, 0]
-                fy += pg[p, 1]
-                fz += pg[p, 2]
-                tx += pg[p, 3]
-                ty += pg[p, 4]
-                tz += pg[p, 5]
-            else:
-                fx -= pg[p, 0]
-                fy -= pg[p, 1]
-                fz -= pg[p, 2]
-                tx += pg[p, 6]
-                ty += pg[p, 7]
-                tz += pg[p, 8]
-        for e in range(wall_off[k], wall_off[k + 1]):  # the walls body k may touch (in wall order)
-            wi = wall_list[e]
-            if wall_type[wi] == WALL_PLANE:
-                nx = wall_n[wi, 0]
-                ny = wall_n[wi, 1]
-                nz = wall_n[wi, 2]
-                dist = ((x[k, 0] - wall_p[wi, 0]) * nx + (x[k, 1] - wall_p[wi, 1]) * ny
-                        + (x[k, 2] - wall_p[wi, 2]) * nz)
-                enx = nx
-                eny = ny
-                enz = nz
-            else:
-                rx = x[k, 0] - wall_p[wi, 0]
-                ry = x[k, 1] - wall_p[wi, 1]
-                rho2 = rx * rx + ry * ry
-                inner = wall_r[wi] - rad[k]
-                enx = 0.0
-                eny = 0.0
-                enz = 0.0
-                if inner > 0.0 and rho2 < inner * inner:
-                    # clearly inside: no contact (skips the square root for most bodies)
-                    dist = rad[k]
-                else:
-                    rho = math.sqrt(rho2)
-                    dist = wall_r[wi] - rho
-                    if rho > 0.0:
-                        enx = -rx / rho
-                        eny = -ry / rho
-            if dist >= rad[k]:
-                if wdelta[k, wi] == 0.0:
-                    continue
-                for c in range(3):
-                    wxi[k, wi, c] = 0.0
-                    wfn[k, wi, c] = 0.0
-                    wft[k, wi, c] = 0.0
-                wdelta[k, wi] = 0.0
-                wslide[k, wi] = False
-                continue
-            if dist <= 0.0:
-                code = ERR_THROUGH_WALL
-                val = dist
-                continue
-            delta = rad[k] - dist
-            if delta > max_overlap * rad[k] and code == ERR_NONE:
-                code = ERR_OVERLAP
-                val = delta / rad[k]
-            cr = rad[k] - 0.5 * delta
-            a = mat[k]
-            b = wall_mat[wi]
-            fn, ft1, ft2, ft3, sl, wxi[k, wi, 0], wxi[k, wi, 1], wxi[k, wi, 2] = _contact(
-                enx, eny, enz, delta, v[k, 0], v[k, 1], v[k, 2],
-                cr * w[k, 0], cr * w[k, 1], cr * w[k, 2], rad[k], mass[k],
-                coef[a, b, 0], coef[a, b, 1], coef[a, b, 2], coef[a, b, 3], mu[a, b], friction, shear_update, dt, wxi[k, wi, 0], wxi[k, wi, 1], wxi[k, wi, 2])
-            wdelta[k, wi] = delta
-            if store:
-                wfn[k, wi, 0] = fn * enx
-                wfn[k, wi, 1] = fn * eny
-                wfn[k, wi, 2] = fn * enz
-                wft[k, wi, 0] = ft1
-                wft[k, wi, 1] = ft2
-                wft[k, wi, 2] = ft3
-                wslide[k, wi] = sl
-            fx += fn * enx + ft1
-            fy += fn * eny + ft2
-            fz += fn * enz + ft3
-            tx += -cr * (eny * ft3 - enz * ft2)
-            ty += -cr * (enz * ft1 - enx * ft3)
-            tz += -cr * (enx * ft2 - eny * ft1)
-        f[k, 0] = fx
-        f[k, 1] = fy
-        f[k, 2] = fz
-        tq[k, 0] = tx
-        tq[k, 1] = ty
-        tq[k, 2] = tz
-        if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fz)) and code == ERR_NONE:
-            code = ERR_NONFINITE
-            val = fx + fy + fz
-        err[k] = code
-        errval[k] = val
+        for k in range(b0, b1):
+            _walls_of_body(k, x, v, w, rad, mass, mat, wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off,
+                           wall_list, wxi, wfn, wft, wdelta, wslide, coef, mu, friction, shear_update, dt,
+                           max_overlap, store, f, tq, err, errval)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -395,15 +411,16 @@ def _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
 def run_chunk(nsteps, step0, dt, skin_half_sq,
               x, v, w, f, tq, x_ref, rad, mass, inv_mass, inv_inertia, mat,
               ext0, extrate, ext_t0, gravity,
-              pi, pj, pk, pxi, pfn, pft, pdelta, pslide, pg, csr_off, csr_pair, csr_side,
+              pi, pj, pk, pxi, pfn, pft, pdelta, pslide, pg,
+              chunk_body, chunk_pair, cross, cross_off, cross_pair,
               wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list, wxi, wfn, wft, wdelta, wslide,
-              coef, mu, friction, max_overlap, serial, err, errval):
+              coef, mu, friction, max_overlap, err, errval):
     """Take up to ``nsteps`` velocity-Verlet steps.
 
     Returns ``(steps_taken, status)``: ``STATUS_DONE``, ``STATUS_REBUILD`` (the next drift would
     move a body more than half the skin from its position at the last neighbour-list build; the
     caller rebuilds and calls again) or ``STATUS_ERROR`` (see ``err``/``errval`` per body).
-    Per-contact results for snapshots are stored at the last step only (``serial``: see
+    Per-contact results for snapshots are stored at the last step only (see
     :func:`compute_forces`); a chunk that returns early for a rebuild is followed by another.
     """
     n = x.shape[0]
@@ -421,10 +438,11 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
                 x[k, c] += dt * v[k, c]
         time = (step0 + s + 1) * dt
         compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time, dt,
-                       pi, pj, pk, pxi, pfn, pft, pdelta, pslide, pg, csr_off, csr_pair, csr_side,
+                       pi, pj, pk, pxi, pfn, pft, pdelta, pslide, pg,
+                       chunk_body, chunk_pair, cross, cross_off, cross_pair,
                        wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list,
                        wxi, wfn, wft, wdelta, wslide,
-                       coef, mu, friction, True, max_overlap, serial, s == nsteps - 1, f, tq, err, errval)
+                       coef, mu, friction, True, max_overlap, s == nsteps - 1, f, tq, err, errval)
         for k in prange(n):
             for c in range(3):
                 v[k, c] += hdt * f[k, c] * inv_mass[k]
@@ -619,26 +637,22 @@ def build_wall_list(x, rad, wall_type, wall_p, wall_n, wall_r, wdelta, skin):
     return off, walls
 
 
-@njit(cache=True, error_model="numpy")
-def build_csr(pi, pj, n):
-    """Per-body index of pairs: body k's pairs are ``csr_pair[csr_off[k]:csr_off[k+1]]``."""
-    counts = np.zeros(n + 1, np.int64)
-    for p in range(pi.shape[0]):
-        counts[pi[p] + 1] += 1
-        counts[pj[p] + 1] += 1
-    for k in range(n):
-        counts[k + 1] += counts[k]
-    off = counts.copy()
-    fill = counts[:-1].copy()
-    pair = np.empty(2 * pi.shape[0], np.int64)
-    side = np.empty(2 * pi.shape[0], np.int8)
-    for p in range(pi.shape[0]):
-        a = pi[p]
-        pair[fill[a]] = p
-        side[fill[a]] = 0
-        fill[a] += 1
-        b = pj[p]
-        pair[fill[b]] = p
-        side[fill[b]] = 1
-        fill[b] += 1
-    return off, pair, side
+def partition(pi, pj, n, nchunks):
+    """Split bodies into ``nchunks`` contiguous chunks with about equal numbers of pairs.
+
+    Returns ``(chunk_body, chunk_pair, cross, cross_off, cross_pair)``: chunk t owns bodies
+    ``chunk_body[t]:chunk_body[t+1]`` and pairs ``chunk_pair[t]:chunk_pair[t+1]`` (the pairs are
+    sorted by their first body); ``cross`` lists the pairs whose second body lies in a later
+    chunk, and body k receives ``cross_pair[cross_off[k]:cross_off[k+1]]`` (in pair order).
+    """
+    npairs = pi.shape[0]
+    first = np.searchsorted(pi, np.arange(n + 1))  # first pair whose first body is >= k
+    bounds = np.searchsorted(first, np.arange(nchunks + 1) * npairs / max(nchunks, 1))
+    bounds[0], bounds[-1] = 0, n
+    chunk_body = np.maximum.accumulate(np.minimum(bounds, n)).astype(np.int64)
+    chunk_pair = first[chunk_body].astype(np.int64)
+    owner = np.searchsorted(chunk_body, np.arange(n), side="right") - 1
+    cross = np.flatnonzero(owner[pi] != owner[pj]).astype(np.int64)
+    cross_pair = cross[np.argsort(pj[cross], kind="stable")]
+    cross_off = np.searchsorted(pj[cross_pair], np.arange(n + 1)).astype(np.int64)
+    return chunk_body, chunk_pair, cross, cross_off, cross_pair

@@ -22,8 +22,7 @@ _ERROR_NAMES = {K.ERR_NONFINITE: "force (non-finite)", K.ERR_OVERLAP: "overlap",
 # Arrays that make up the state; save_state copies them, restore_state puts them back.
 _BODY_ARRAYS = ("x", "v", "w", "f", "tq", "x_ref", "rad", "mass", "mat", "kind", "ext0", "extrate", "ext_t0",
                 "wxi", "wfn", "wft", "wdelta", "wslide")
-_PAIR_ARRAYS = ("pi", "pj", "pxi", "pfn", "pft", "pdelta", "pslide", "pg",
-                "csr_off", "csr_pair", "csr_side")
+_PAIR_ARRAYS = ("pi", "pj", "pxi", "pfn", "pft", "pdelta", "pslide", "pg")
 
 
 #: Default thread count is 1 below this many bodies (measured: a parallel step costs ~10 us of
@@ -166,15 +165,16 @@ class NumbaSimulator(Simulator):
         self.pg = np.ascontiguousarray(data[:, 9:9 + K.PG_WIDTH])
         self.pdelta = np.ascontiguousarray(data[:, 9 + K.PG_WIDTH])
         self.pslide = data[:, 10 + K.PG_WIDTH] != 0.0
-        self.csr_off, self.csr_pair, self.csr_side = K.build_csr(new_i, new_j, n)
         self.x_ref = self.x.copy()
         self._pair_constants()
         self._list_walls()
         self.rebuilds = getattr(self, "rebuilds", 0) + 1
 
     def _pair_constants(self) -> None:
-        """Constants of each listed pair (a function of the pair list and the bodies)."""
+        """Constants of each listed pair and the split of bodies and pairs between threads (a
+        function of the pair list, the bodies and the thread count)."""
         self.pk = K.pair_constants(self.pi, self.pj, self.rad, self.mass, self.mat, self._coef, self._mu)
+        self._chunks = K.partition(self.pi, self.pj, self.n_bodies, self.threads)
 
     def _list_walls(self) -> None:
         """The walls each body can reach before the next rebuild (a function of ``x_ref``)."""
@@ -188,11 +188,11 @@ class NumbaSimulator(Simulator):
         K.compute_forces(self.x, self.v, self.w, self.rad, self.mass, self.mat, self.ext0, self.extrate,
                          self.ext_t0, self._gravity, self.time, self.options.dt,
                          self.pi, self.pj, self.pk, self.pxi, self.pfn, self.pft, self.pdelta, self.pslide,
-                         self.pg, self.csr_off, self.csr_pair, self.csr_side,
+                         self.pg, *self._chunks,
                          self._wall_type, self._wall_p, self._wall_n, self._wall_r, self._wall_mat,
                          self.wall_off, self.wall_list, self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
                          self._coef, self._mu, self._friction, shear_update,
-                         self.options.max_overlap_fraction, self.threads == 1, True,
+                         self.options.max_overlap_fraction, True,
                          self.f, self.tq, self.err, self.errval)
         self._raise_if_error()
 
@@ -240,11 +240,11 @@ class NumbaSimulator(Simulator):
                 self.x, self.v, self.w, self.f, self.tq, self.x_ref, self.rad, self.mass, self.inv_mass,
                 self.inv_inertia, self.mat, self.ext0, self.extrate, self.ext_t0, self._gravity,
                 self.pi, self.pj, self.pk, self.pxi, self.pfn, self.pft, self.pdelta, self.pslide, self.pg,
-                self.csr_off, self.csr_pair, self.csr_side,
+                *self._chunks,
                 self._wall_type, self._wall_p, self._wall_n, self._wall_r, self._wall_mat,
                 self.wall_off, self.wall_list, self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
                 self._coef, self._mu, self._friction,
-                self.options.max_overlap_fraction, self.threads == 1, self.err, self.errval)
+                self.options.max_overlap_fraction, self.err, self.errval)
             self._step += int(taken)
             remaining -= int(taken)
             if status == K.STATUS_REBUILD:
