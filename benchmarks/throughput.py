@@ -11,8 +11,13 @@ Usage::
     python benchmarks/throughput.py            # both columns
     python benchmarks/throughput.py --quick    # only the 2,500-bead column (under 3 minutes)
 
+Each configuration is timed in ``--rounds`` blocks, the configurations taking turns, and its
+best block is reported (the machine is shared: interleaving spreads the load over all of them,
+the best block is the least disturbed one; the mean is recorded too).
+
 Writes ``benchmarks/results/throughput.json``: a list of records with ``backend``,
-``n_particles``, ``threads``, ``steps``, ``wall_s``, ``particle_steps_per_s`` (and more).
+``n_particles``, ``threads``, ``steps``, ``wall_s``, ``particle_steps_per_s`` (of the best
+block) and more.
 """
 
 from __future__ import annotations
@@ -64,22 +69,53 @@ def compile_times() -> dict[str, float]:
     return out
 
 
-def time_backend(backend: str, scene, threads: int, steps: int, warmup: int) -> dict:
-    sim = Simulator.create(backend, scene, dt=columns.DT_REFERENCE, threads=threads)
+def _block(sim, steps: int) -> float:
+    t0 = time.perf_counter()
+    sim.step(steps)
+    return time.perf_counter() - t0
+
+
+def time_configs(scene, steps: int, warmup: int, rounds: int, have_liggghts: bool) -> list[dict]:
+    """Best-of-``rounds`` timing of each backend and thread count, the configurations taking
+    turns within every round so that the machine's load falls on all of them alike.
+
+    Numba simulators stay alive between rounds; a LIGGGHTS run is started afresh each round
+    (same settled scene, same warm-up) because idle MPI ranks busy-wait and would steal a core
+    from the others.
+    """
+    configs = [("numba", 1), ("numba", 2)] + ([("liggghts", 1), ("liggghts", 2)] if have_liggghts else [])
+    blocks: dict[tuple[str, int], list[float]] = {c: [] for c in configs}
+    info: dict[tuple[str, int], dict] = {}
+    alive = {}
     try:
-        sim.step(warmup)
-        snap = sim.snapshot()
-        t0 = time.perf_counter()
-        sim.step(steps)
-        wall = time.perf_counter() - t0
-        n = sim.n_bodies
-        rec = {"backend": backend, "n_particles": int(n), "threads": threads, "steps": steps, "wall_s": wall,
-               "particle_steps_per_s": n * steps / wall, "contacts": len(snap.contacts)}
-        if backend == "numba":
-            rec["neighbour_rebuilds"] = int(sim.rebuilds)
-        return rec
+        for _ in range(rounds):
+            for backend, threads in configs:
+                sim = alive.get((backend, threads))
+                if sim is None:
+                    sim = Simulator.create(backend, scene, dt=columns.DT_REFERENCE, threads=threads)
+                    sim.step(warmup)
+                    info[(backend, threads)] = {"n_particles": int(sim.n_bodies),
+                                                "contacts": len(sim.snapshot().contacts)}
+                    if backend == "numba":
+                        alive[(backend, threads)] = sim
+                blocks[(backend, threads)].append(_block(sim, steps))
+                if backend == "numba":
+                    info[(backend, threads)]["neighbour_rebuilds"] = int(sim.rebuilds)
+                else:
+                    sim.close()
     finally:
-        sim.close()
+        for sim in alive.values():
+            sim.close()
+    records = []
+    for backend, threads in configs:
+        walls = blocks[(backend, threads)]
+        n = info[(backend, threads)]["n_particles"]
+        best = min(walls)
+        records.append({"backend": backend, "threads": threads, "steps": steps, "wall_s": best,
+                        "particle_steps_per_s": n * steps / best, "rounds": rounds, "block_walls_s": walls,
+                        "mean_particle_steps_per_s": n * steps * len(walls) / sum(walls),
+                        **info[(backend, threads)]})
+    return records
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -87,6 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="only the 2,500-bead column")
     parser.add_argument("--steps", type=int, default=None, help="timed steps per run")
     parser.add_argument("--no-compile", action="store_true", help="skip the JIT compile-time probe")
+    parser.add_argument("--rounds", type=int, default=3, help="timed blocks per configuration (best is kept)")
     args = parser.parse_args(argv)
 
     names = ["column_2500"] if args.quick else ["column_2500", "column_25000"]
@@ -103,19 +140,18 @@ def main(argv: list[str] | None = None) -> int:
         print(f"JIT compile + first steps: cold cache {ct['cold_cache']:.1f} s, warm cache {ct['warm_cache']:.1f} s")
     for name in names:
         scene = columns.load(name)
-        steps = args.steps or (4000 if name == "column_2500" else 1000)
-        for backend in ["numba"] + (["liggghts"] if have_liggghts else []):
-            for threads in (1, 2):
-                rec = time_backend(backend, scene, threads, steps, warmup=200)
-                rec["scene"] = name
-                if backend == "numba" and ct:
-                    rec["compile_cold_cache_s"] = ct["cold_cache"]
-                    rec["compile_warm_cache_s"] = ct["warm_cache"]
-                records.append(rec)
-                print(f"{name:13s} {backend:8s} threads={threads}  {rec['particle_steps_per_s']:12.4g} "
-                      f"particle-steps/s  ({rec['wall_s']:.2f} s for {steps} steps)", flush=True)
+        steps = args.steps or (1500 if name == "column_2500" else 300)
+        for rec in time_configs(scene, steps, 200, args.rounds, have_liggghts):
+            rec["scene"] = name
+            if rec["backend"] == "numba" and ct:
+                rec["compile_cold_cache_s"] = ct["cold_cache"]
+                rec["compile_warm_cache_s"] = ct["warm_cache"]
+            records.append(rec)
+            print(f"{name:13s} {rec['backend']:8s} threads={rec['threads']}  {rec['particle_steps_per_s']:12.4g} "
+                  f"particle-steps/s  (best of {rec['rounds']} x {steps} steps: {rec['wall_s']:.2f} s; "
+                  f"mean {rec['mean_particle_steps_per_s']:.4g})", flush=True)
     timed = records
-    print("\n| scene | backend | threads/ranks | particles | steps | wall s | particle-steps/s | vs LIGGGHTS |")
+    print("\n| scene | backend | threads/ranks | particles | steps (best block) | wall s | particle-steps/s | vs LIGGGHTS |")
     print("|---|---|---|---|---|---|---|---|")
     for r in timed:
         ref = [q for q in timed if q["backend"] == "liggghts" and q["scene"] == r["scene"]
@@ -125,7 +161,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['wall_s']:.2f} | {r['particle_steps_per_s']:.3g} | {ratio} |")
     RESULTS.mkdir(exist_ok=True)
     machine = {"machine": platform.machine(), "processor": platform.processor(), "cpus": os.cpu_count(),
-               "python": platform.python_version(), "granfail": granfail.__version__}
+               "python": platform.python_version(), "granfail": granfail.__version__,
+               "load_average": os.getloadavg()}
     for r in records:
         r["machine"] = machine
     (RESULTS / "throughput.json").write_text(json.dumps(records, indent=2))
