@@ -93,6 +93,18 @@ def test_blow_up_stops_with_named_step_body_and_state():
     assert np.all(np.isfinite(sim.snapshot().positions))
 
 
+def test_non_finite_force_stops_with_the_body_named():
+    # A corrupted velocity (the engine's own arrays, as a bug elsewhere would leave them) turns the
+    # floor contact's force into NaN: the step stops and names the body and the quantity.
+    sim = make("numba", sphere_on_floor(), dt=1e-7)
+    sim.step(10)
+    sim.v[0, 2] = np.nan
+    with pytest.raises(NumericalBlowUpError, match="non-finite") as info:
+        sim.step(10)
+    assert info.value.body == 0 and info.value.quantity == "force (non-finite)"
+    assert info.value.state["step"] == 10  # the state the failing chunk started from
+
+
 def test_coincident_centres_are_a_clear_error():
     mats = [Material("glass", 1e10, 0.2, 2500)]
     pairs = {("glass", "glass"): PairProperties(0.3, 0.5)}

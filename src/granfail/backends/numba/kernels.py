@@ -237,7 +237,9 @@ def _add_row(k, p, side, pg, f, tq, err, errval, max_overlap):
 def _walls_of_body(k, x, v, w, rad, mass, mat, wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list,
                    wxi, wfn, wft, wdelta, wslide, coef, mu, friction, shear_update, dt, max_overlap, store,
                    f, tq, err, errval):
-    """Add body k's wall contacts (after its pairs) and check its force for a blow-up."""
+    """Add body k's wall contacts (after its pairs)."""
+    if wall_off[k] == wall_off[k + 1]:
+        return  # most bodies: no wall within reach
     code = err[k]
     val = errval[k]
     fx = f[k, 0]
@@ -321,9 +323,6 @@ def _walls_of_body(k, x, v, w, rad, mass, mat, wall_type, wall_p, wall_n, wall_r
     tq[k, 0] = tx
     tq[k, 1] = ty
     tq[k, 2] = tz
-    if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fz)) and code == ERR_NONE:
-        code = ERR_NONFINITE
-        val = fx + fy + fz
     err[k] = code
     errval[k] = val
 
@@ -398,6 +397,14 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _flag_nonfinite(k, f, err, errval):
+    """Flag body k if its total force is not finite (and it has no other error)."""
+    if err[k] == ERR_NONE and not (math.isfinite(f[k, 0]) and math.isfinite(f[k, 1]) and math.isfinite(f[k, 2])):
+        err[k] = ERR_NONFINITE
+        errval[k] = f[k, 0] + f[k, 1] + f[k, 2]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
     """Would the next drift take body k more than half the skin from its position at the last
     neighbour-list build?"""
@@ -444,6 +451,7 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
                        wxi, wfn, wft, wdelta, wslide,
                        coef, mu, friction, True, max_overlap, s == nsteps - 1, f, tq, err, errval)
         for k in prange(n):
+            _flag_nonfinite(k, f, err, errval)
             for c in range(3):
                 v[k, c] += hdt * f[k, c] * inv_mass[k]
                 w[k, c] += hdt * tq[k, c] * inv_inertia[k]

@@ -194,6 +194,9 @@ class NumbaSimulator(Simulator):
                          self._coef, self._mu, self._friction, shear_update,
                          self.options.max_overlap_fraction, True,
                          self.f, self.tq, self.err, self.errval)
+        bad = ~np.isfinite(self.f).all(axis=1) & (self.err == K.ERR_NONE)
+        self.err[bad] = K.ERR_NONFINITE
+        self.errval[bad] = self.f[bad].sum(axis=1)
         self._raise_if_error()
 
     def _set_threads(self) -> None:
