@@ -173,7 +173,10 @@ def test_add_remove_bodies_and_ramp_force():
 def test_liggghts_error_is_surfaced_verbatim_with_the_input_line():
     with make("liggghts", sphere_on_floor(), dt=1e-6) as sim:
         state = sim.save_state()
-        state["restart"] = np.frombuffer(b"not a restart file" * 10, np.uint8)
+        # a restart whose version header is intact and whose next header flag is invalid
+        good = bytes(state["restart"])
+        head = 8 + int(np.frombuffer(good[4:8], np.int32)[0])
+        state["restart"] = np.frombuffer(good[:head] + np.int32(9999).tobytes() + bytes(64), np.uint8)
         with pytest.raises(LiggghtsError) as info:
             sim.restore_state(state)
     err = info.value
@@ -181,6 +184,14 @@ def test_liggghts_error_is_surfaced_verbatim_with_the_input_line():
     assert err.message in str(err)
     assert err.input_line.startswith("read_restart restore_")
     assert err.input_line in str(err)
+    # bytes that are not a restart file at all are refused before LIGGGHTS sees them (LIGGGHTS
+    # 3.8 loops for ever on a file of zeros)
+    with make("liggghts", sphere_on_floor(), dt=1e-6) as sim:
+        state = sim.save_state()
+        state["restart"] = np.zeros(64, np.uint8)
+        with pytest.raises(ConfigError, match="is not a LIGGGHTS restart file"):
+            sim.restore_state(state)
+        sim.step(10)  # and the simulator is untouched
     # the process-level path, for a command LIGGGHTS does not know
     with make("liggghts", sphere_on_floor(), dt=1e-6) as sim:
         with pytest.raises(LiggghtsError, match=r"ERROR: Unknown command: bogus_command 1") as info:

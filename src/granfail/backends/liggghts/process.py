@@ -55,7 +55,10 @@ class LiggghtsProcess:
         self._input_log = open(self.cwd / "input.liggghts", "a")  # everything sent, for the record
         try:
             self._proc = subprocess.Popen(self.argv, cwd=self.cwd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                          stderr=subprocess.STDOUT, text=True, bufsize=1)
+                                          stderr=subprocess.STDOUT, text=True, bufsize=1,
+                                          # LIGGGHTS echoes bytes of a corrupt input file verbatim:
+                                          # undecodable ones must not kill the reader thread
+                                          errors="backslashreplace")
         except OSError as exc:
             self._input_log.close()
             raise LiggghtsCrashError(f"could not start LIGGGHTS ({' '.join(self.argv)}): {exc}") from exc
@@ -75,9 +78,11 @@ class LiggghtsProcess:
 
     def _read(self) -> None:
         assert self._proc.stdout is not None
-        for raw in self._proc.stdout:
-            self._lines.put(raw.rstrip("\n"))
-        self._lines.put(None)
+        try:
+            for raw in self._proc.stdout:
+                self._lines.put(raw.rstrip("\n"))
+        finally:
+            self._lines.put(None)  # whatever ends the reading, the waiting side learns of it
 
     # ------------------------------------------------------------------------------ commands
     def execute(self, lines: Sequence[str]) -> list[str]:

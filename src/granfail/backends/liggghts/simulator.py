@@ -455,6 +455,7 @@ class LiggghtsSimulator(Simulator):
         bodies, forces, time, step = state_mod.bodies_from_state(state)
         self._validate(bodies, forces)  # before stopping anything
         if state.get("format") == state_mod.STATE_FORMAT and "restart" in state:
+            _check_restart(state["restart"])
             self._restore_restart(state, bodies, forces)
             return
         warnings.warn("restoring a state without a LIGGGHTS restart file: positions, velocities and spins are "
@@ -507,3 +508,18 @@ def _last_frame(path: Path, step: int) -> DumpFrame:
     if not got or got[-1].step != step:
         raise LiggghtsError(f"LIGGGHTS wrote no complete dump {path.name} for step {step}")
     return got[-1]
+
+
+#: A LIGGGHTS restart file opens with the header flag 0 (VERSION), the length of the version
+#: string and the string itself (native-endian 32-bit ints).
+_RESTART_VERSION = b"Version LIGGGHTS"
+
+
+def _check_restart(blob: Any) -> None:
+    """Refuse bytes that are not a LIGGGHTS restart file before LIGGGHTS reads them (LIGGGHTS 3.8
+    loops for ever on some corrupt files, e.g. one of zeros)."""
+    data = np.asarray(blob, np.uint8).tobytes()
+    head = np.frombuffer(data[:8], np.int32) if len(data) >= 8 else np.zeros(0, np.int32)
+    if head.size < 2 or head[0] != 0 or not data[8:8 + len(_RESTART_VERSION)] == _RESTART_VERSION:
+        raise ConfigError(f"state['restart'] is not a LIGGGHTS restart file ({len(data)} bytes starting "
+                          f"{data[:24]!r}; expected the header flag 0 and {_RESTART_VERSION.decode()!r})")
