@@ -63,6 +63,46 @@ def test_same_seed_same_run_and_thread_count_does_not_matter():
     assert not np.array_equal(a.positions, finals[2].positions)
 
 
+def test_any_number_of_chunks_gives_the_one_thread_result():
+    # Machines with more cores split the bodies into more chunks (more crossing pairs); force the
+    # splits of 3 and 5 chunks here and compare with one chunk, to the last bit.
+    from granfail.backends.numba import kernels as K
+
+    finals = []
+    for chunks in (1, 3, 5):
+        sim = make("numba", small_column(n_side=4, layers=3, seed=5), dt=soft_dt(), threads=1)
+        crossing = 0
+        for _ in range(4):
+            sim._chunks = K.partition(sim.pi, sim.pj, sim.n_bodies, chunks)
+            crossing += int(np.sum(sim.pdelta[sim._chunks[2]] > 0))  # touching crossing pairs
+            sim.step(500)  # a rebuild inside re-splits for one thread; split again every block
+        finals.append(sim.snapshot())
+        assert (crossing > 0) == (chunks > 1)
+    for other in finals[1:]:
+        np.testing.assert_array_equal(finals[0].positions, other.positions)
+        np.testing.assert_array_equal(finals[0].contacts.tangential_force, other.contacts.tangential_force)
+
+
+def test_partition_covers_every_body_and_pair_once():
+    from granfail.backends.numba import kernels as K
+
+    sim = make("numba", small_column(n_side=4, layers=3, seed=5), dt=soft_dt(), threads=1)
+    n, pi, pj = sim.n_bodies, sim.pi, sim.pj
+    for chunks in (1, 2, 3, 7, n + 3):
+        body, pair, cross, off, recv = K.partition(pi, pj, n, chunks)
+        assert body[0] == 0 and body[-1] == n and np.all(np.diff(body) >= 0)
+        assert pair[0] == 0 and pair[-1] == len(pi) and np.all(np.diff(pair) >= 0)
+        owner = np.searchsorted(body, np.arange(n), side="right") - 1
+        for t in range(chunks):  # a chunk's pairs are those whose first body it owns
+            assert np.all(owner[pi[pair[t]:pair[t + 1]]] == t)
+        assert set(cross) == set(np.flatnonzero(owner[pi] != owner[pj]))
+        assert np.all(owner[pj[cross]] > owner[pi[cross]])
+        for k in range(n):  # body k receives exactly its crossing pairs, in pair order
+            got = recv[off[k]:off[k + 1]]
+            assert np.all(pj[got] == k) and np.all(np.diff(got) > 0)
+        assert off[-1] == len(cross)
+
+
 def test_add_and_remove_bodies_keep_history_and_names():
     scene, geom = scenes.pullout_column(youngs_scale=1e-3)
     beads = scenes.lattice_beads(scene, geom, 0.05, seed=1)
