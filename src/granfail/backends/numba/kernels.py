@@ -38,10 +38,10 @@ ERR_THROUGH_WALL = 4
 FLAG_REBUILD = -1  # not an error: the next drift leaves the neighbour list's validity region
 
 WALL_PLANE = 0
-#: Columns of the per-pair gather row: force on i (3), torque on i (3), torque on j (3),
-#: overlap / smaller radius (1).
-PG_WIDTH = 10
 WALL_CYLINDER = 1
+#: Columns of the row a chunk-crossing pair leaves for its bodies: force on i (3), torque on i
+#: (3), torque on j (3), overlap / smaller radius (1; inf for coincident centres).
+PG_WIDTH = 10
 
 
 @njit(cache=True, inline="always", error_model="numpy")
