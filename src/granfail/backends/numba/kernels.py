@@ -39,12 +39,13 @@ FLAG_REBUILD = -1  # not an error: the next drift leaves the neighbour list's va
 
 WALL_PLANE = 0
 WALL_CYLINDER = 1
-#: Columns of the row a chunk-crossing pair leaves for its bodies: force on i (3), torque on i
-#: (3), torque on j (3), overlap / smaller radius (1; inf for coincident centres).
-PG_WIDTH = 10
+#: Columns of the row a chunk-crossing pair leaves for its bodies (scratch, rewritten every
+#: step): force on i (3), en x Ft (3), lever arms of i and j (2), overlap / smaller radius (1;
+#: inf for coincident centres).
+PG_WIDTH = 9
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _contact(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, c0, c1, c2, c3, mu,
              friction, shear_update, dt, xi0, xi1, xi2):
     """Hertz-Mindlin force of one contact.
@@ -101,7 +102,7 @@ def _contact(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, c0,
 PK_WIDTH = 12
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _pair_geometry(x, pk, p, i, j):
     """Centre offset ``x_i - x_j``, squared distance and radius sum of pair p = (i, j)."""
     dx = x[i, 0] - x[j, 0]
@@ -110,7 +111,7 @@ def _pair_geometry(x, pk, p, i, j):
     return dx, dy, dz, dx * dx + dy * dy + dz * dz, pk[p, 7]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _end_pair(p, pxi, pfn, pft, pdelta, pslide, pg):
     """Surfaces apart: a contact that existed ends, its history and results are zeroed (pairs
     that were apart already hold zeros, so the stores are skipped for them)."""
@@ -125,7 +126,7 @@ def _end_pair(p, pxi, pfn, pft, pdelta, pslide, pg):
         pslide[p] = False
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, pk, pxi, pfn, pft, pdelta, pslide,
                 friction, shear_update, dt, store):
     """Force of the touching pair p (centres apart): updates its history and overlap, stores its
@@ -156,17 +157,17 @@ def _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, pk, pxi, pfn, pft, pde
         pft[p, 1] = ft2
         pft[p, 2] = ft3
         pslide[p] = sl
-    tor1 = eny * ft3 - enz * ft2
-    tor2 = enz * ft1 - enx * ft3
-    tor3 = enx * ft2 - eny * ft1
-    return (fnx + ft1, fny + ft2, fnz + ft3, -cri * tor1, -cri * tor2, -cri * tor3,
-            -crj * tor1, -crj * tor2, -crj * tor3, delta / pk[p, 10])
+    # en x Ft and the lever arms, not the torques: the products -cr (en x Ft) are formed where
+    # they are added (see _add_pair, _add_row), so that with fused multiply-adds both paths round
+    # alike
+    return (fnx + ft1, fny + ft2, fnz + ft3, eny * ft3 - enz * ft2, enz * ft1 - enx * ft3, enx * ft2 - eny * ft1,
+            cri, crj, delta / pk[p, 10])
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _add_pair(i, j, res, f, tq, err, errval, max_overlap):
     """Add the result ``res`` of :func:`_pair_force` to bodies i and j (and flag an overlap)."""
-    gx, gy, gz, ti1, ti2, ti3, tj1, tj2, tj3, ratio = res
+    gx, gy, gz, tor1, tor2, tor3, cri, crj, ratio = res
     if ratio > max_overlap:
         err[i] = ERR_OVERLAP
         err[j] = ERR_OVERLAP
@@ -175,18 +176,18 @@ def _add_pair(i, j, res, f, tq, err, errval, max_overlap):
     f[i, 0] += gx
     f[i, 1] += gy
     f[i, 2] += gz
-    tq[i, 0] += ti1
-    tq[i, 1] += ti2
-    tq[i, 2] += ti3
+    tq[i, 0] += -cri * tor1
+    tq[i, 1] += -cri * tor2
+    tq[i, 2] += -cri * tor3
     f[j, 0] -= gx
     f[j, 1] -= gy
     f[j, 2] -= gz
-    tq[j, 0] += tj1
-    tq[j, 1] += tj2
-    tq[j, 2] += tj3
+    tq[j, 0] += -crj * tor1
+    tq[j, 1] += -crj * tor2
+    tq[j, 2] += -crj * tor3
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _start_body(k, f, tq, err, errval, mass, gravity, ext0, extrate, ext_t0, time):
     """Gravity and the external force on body k; no torque and no error yet."""
     f[k, 0] = mass[k] * gravity[0]
@@ -204,10 +205,10 @@ def _start_body(k, f, tq, err, errval, mass, gravity, ext0, extrate, ext_t0, tim
     errval[k] = 0.0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _add_row(k, p, side, pg, f, tq, err, errval, max_overlap):
     """Add the stored result of a chunk-crossing pair p to body k (``side`` 0: k is i, 1: k is j)."""
-    ratio = pg[p, 9]  # overlap / smaller radius; 0 when apart, inf for coincident centres
+    ratio = pg[p, 8]  # overlap / smaller radius; 0 when apart, inf for coincident centres
     if ratio <= 0.0:
         return
     if ratio == np.inf:
@@ -221,19 +222,19 @@ def _add_row(k, p, side, pg, f, tq, err, errval, max_overlap):
         f[k, 0] += pg[p, 0]
         f[k, 1] += pg[p, 1]
         f[k, 2] += pg[p, 2]
-        tq[k, 0] += pg[p, 3]
-        tq[k, 1] += pg[p, 4]
-        tq[k, 2] += pg[p, 5]
+        tq[k, 0] += -pg[p, 6] * pg[p, 3]
+        tq[k, 1] += -pg[p, 6] * pg[p, 4]
+        tq[k, 2] += -pg[p, 6] * pg[p, 5]
     else:
         f[k, 0] -= pg[p, 0]
         f[k, 1] -= pg[p, 1]
         f[k, 2] -= pg[p, 2]
-        tq[k, 0] += pg[p, 6]
-        tq[k, 1] += pg[p, 7]
-        tq[k, 2] += pg[p, 8]
+        tq[k, 0] += -pg[p, 7] * pg[p, 3]
+        tq[k, 1] += -pg[p, 7] * pg[p, 4]
+        tq[k, 2] += -pg[p, 7] * pg[p, 5]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _walls_of_body(k, x, v, w, rad, mass, mat, wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list,
                    wxi, wfn, wft, wdelta, wslide, coef, mu, friction, shear_update, dt, max_overlap, store,
                    f, tq, err, errval):
@@ -327,7 +328,7 @@ def _walls_of_body(k, x, v, w, rad, mass, mat, wall_type, wall_p, wall_n, wall_r
     errval[k] = val
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, parallel=True, error_model="numpy", fastmath={"contract"})
 def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time, dt,
                    pi, pj, pk, pxi, pfn, pft, pdelta, pslide, pg,
                    chunk_body, chunk_pair, cross, cross_off, cross_pair,
@@ -360,8 +361,8 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
                 pg[p, c] = 0.0
             pg[p, PG_WIDTH - 1] = np.inf
         else:
-            (pg[p, 0], pg[p, 1], pg[p, 2], pg[p, 3], pg[p, 4], pg[p, 5], pg[p, 6], pg[p, 7], pg[p, 8],
-             pg[p, 9]) = _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, pk, pxi, pfn, pft,
+            (pg[p, 0], pg[p, 1], pg[p, 2], pg[p, 3], pg[p, 4], pg[p, 5], pg[p, 6], pg[p, 7],
+             pg[p, 8]) = _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, pk, pxi, pfn, pft,
                                      pdelta, pslide, friction, shear_update, dt, store)
     for t in prange(nchunks):
         b0 = np.uint64(chunk_body[t])
@@ -396,7 +397,7 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
                            max_overlap, store, f, tq, err, errval)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _flag_nonfinite(k, f, err, errval):
     """Flag body k if its total force is not finite (and it has no other error)."""
     if err[k] == ERR_NONE and not (math.isfinite(f[k, 0]) and math.isfinite(f[k, 1]) and math.isfinite(f[k, 2])):
@@ -404,7 +405,7 @@ def _flag_nonfinite(k, f, err, errval):
         errval[k] = f[k, 0] + f[k, 1] + f[k, 2]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
     """Would the next drift take body k more than half the skin from its position at the last
     neighbour-list build?"""
@@ -414,7 +415,7 @@ def _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
     return px * px + py * py + pz * pz > skin_half_sq
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, parallel=True, error_model="numpy", fastmath={"contract"})
 def run_chunk(nsteps, step0, dt, skin_half_sq,
               x, v, w, f, tq, x_ref, rad, mass, inv_mass, inv_inertia, mat,
               ext0, extrate, ext_t0, gravity,
@@ -547,7 +548,7 @@ def build_pairs(x, rad, large, skin):
     return ci[:count][idx].copy(), cj[:count][idx].copy()
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _within(x, rad, k, m, skin):
     """Are bodies k and m closer than the neighbour cut-off ``r_k + r_m + skin``?"""
     cut = rad[k] + rad[m] + skin

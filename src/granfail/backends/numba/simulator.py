@@ -22,7 +22,7 @@ _ERROR_NAMES = {K.ERR_NONFINITE: "force (non-finite)", K.ERR_OVERLAP: "overlap",
 # Arrays that make up the state; save_state copies them, restore_state puts them back.
 _BODY_ARRAYS = ("x", "v", "w", "f", "tq", "x_ref", "rad", "mass", "mat", "kind", "ext0", "extrate", "ext_t0",
                 "wxi", "wfn", "wft", "wdelta", "wslide")
-_PAIR_ARRAYS = ("pi", "pj", "pxi", "pfn", "pft", "pdelta", "pslide", "pg")
+_PAIR_ARRAYS = ("pi", "pj", "pxi", "pfn", "pft", "pdelta", "pslide")
 
 
 #: Default thread count is 1 below this many bodies (measured: a parallel step costs ~10 us of
@@ -153,27 +153,27 @@ class NumbaSimulator(Simulator):
         # History and the last per-contact results move with their pair: a touching pair is always
         # in the new list, so a snapshot taken right after a rebuild still shows every contact.
         if self.pi.shape[0]:
-            old = np.hstack([self.pxi, self.pfn, self.pft, self.pg,
-                             self.pdelta[:, None], self.pslide[:, None].astype(float)])
+            old = np.hstack([self.pxi, self.pfn, self.pft, self.pdelta[:, None], self.pslide[:, None].astype(float)])
         else:
-            old = np.zeros((0, 11 + K.PG_WIDTH))
+            old = np.zeros((0, 11))
         data = K.carry_pairs(self.pi, self.pj, old, new_i, new_j, n)
         self.pi, self.pj = new_i, new_j
         self.pxi = np.ascontiguousarray(data[:, 0:3])
         self.pfn = np.ascontiguousarray(data[:, 3:6])
         self.pft = np.ascontiguousarray(data[:, 6:9])
-        self.pg = np.ascontiguousarray(data[:, 9:9 + K.PG_WIDTH])
-        self.pdelta = np.ascontiguousarray(data[:, 9 + K.PG_WIDTH])
-        self.pslide = data[:, 10 + K.PG_WIDTH] != 0.0
+        self.pdelta = np.ascontiguousarray(data[:, 9])
+        self.pslide = data[:, 10] != 0.0
         self.x_ref = self.x.copy()
         self._pair_constants()
         self._list_walls()
         self.rebuilds = getattr(self, "rebuilds", 0) + 1
 
     def _pair_constants(self) -> None:
-        """Constants of each listed pair and the split of bodies and pairs between threads (a
-        function of the pair list, the bodies and the thread count)."""
+        """Constants of each listed pair, the split of bodies and pairs between threads and the
+        scratch rows of crossing pairs (all follow from the pair list, the bodies and the thread
+        count, so states do not store them)."""
         self.pk = K.pair_constants(self.pi, self.pj, self.rad, self.mass, self.mat, self._coef, self._mu)
+        self.pg = np.zeros((self.pi.shape[0], K.PG_WIDTH))  # rows of crossing pairs (scratch)
         self._chunks = K.partition(self.pi, self.pj, self.n_bodies, self.threads)
 
     def _list_walls(self) -> None:
@@ -409,7 +409,7 @@ class NumbaSimulator(Simulator):
         pair_keep = keep[self.pi] & keep[self.pj]
         self.pi = new_index[self.pi[pair_keep]]
         self.pj = new_index[self.pj[pair_keep]]
-        for name in ("pxi", "pfn", "pft", "pg", "pdelta", "pslide"):
+        for name in ("pxi", "pfn", "pft", "pdelta", "pslide"):
             setattr(self, name, getattr(self, name)[pair_keep])
         for name in _BODY_ARRAYS:
             setattr(self, name, getattr(self, name)[keep].copy())
