@@ -520,6 +520,6 @@ def _check_restart(blob: Any) -> None:
     loops for ever on some corrupt files, e.g. one of zeros)."""
     data = np.asarray(blob, np.uint8).tobytes()
     head = np.frombuffer(data[:8], np.int32) if len(data) >= 8 else np.zeros(0, np.int32)
-    if head.size < 2 or head[0] != 0 or not data[8:8 + len(_RESTART_VERSION)] == _RESTART_VERSION:
+    if head.size < 2 or head[0] != 0 or data[8:8 + len(_RESTART_VERSION)] != _RESTART_VERSION:
         raise ConfigError(f"state['restart'] is not a LIGGGHTS restart file ({len(data)} bytes starting "
                           f"{data[:24]!r}; expected the header flag 0 and {_RESTART_VERSION.decode()!r})")

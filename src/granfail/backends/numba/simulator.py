@@ -164,20 +164,17 @@ class NumbaSimulator(Simulator):
         self.pdelta = np.ascontiguousarray(data[:, 9])
         self.pslide = data[:, 10] != 0.0
         self.x_ref = self.x.copy()
-        self._pair_constants()
-        self._list_walls()
+        self._derive_neighbour_data()
         self.rebuilds = getattr(self, "rebuilds", 0) + 1
 
-    def _pair_constants(self) -> None:
-        """Constants of each listed pair, the split of bodies and pairs between threads and the
-        scratch rows of crossing pairs (all follow from the pair list, the bodies and the thread
-        count, so states do not store them)."""
+    def _derive_neighbour_data(self) -> None:
+        """What follows from the pair list, the bodies at the last build and the thread count, so
+        states do not store it: the constants of each listed pair, the split of bodies and pairs
+        between threads, the scratch rows of crossing pairs, and the walls each body can reach
+        before the next rebuild."""
         self.pk = K.pair_constants(self.pi, self.pj, self.rad, self.mass, self.mat, self._coef, self._mu)
-        self.pg = np.zeros((self.pi.shape[0], K.PG_WIDTH))  # rows of crossing pairs (scratch)
+        self.pg = np.zeros((self.pi.shape[0], K.PG_WIDTH))
         self._chunks = K.partition(self.pi, self.pj, self.n_bodies, self.threads)
-
-    def _list_walls(self) -> None:
-        """The walls each body can reach before the next rebuild (a function of ``x_ref``)."""
         self.wall_off, self.wall_list = K.build_wall_list(self.x_ref, self.rad, self._wall_type, self._wall_p,
                                                           self._wall_n, self._wall_r, self.wdelta,
                                                           float(self._skin))
@@ -356,8 +353,7 @@ class NumbaSimulator(Simulator):
                           for k, (c, r, t0) in dict(state.get("external", {})).items()}
         self._derive()
         self._skin = float(state["skin"])
-        self._pair_constants()
-        self._list_walls()
+        self._derive_neighbour_data()
 
     # ---------------------------------------------------------------------- changing bodies
     def add_bodies(self, bodies: Bodies) -> np.ndarray:
