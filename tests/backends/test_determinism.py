@@ -73,7 +73,7 @@ def test_any_number_of_chunks_gives_the_one_thread_result():
         sim = make("numba", small_column(n_side=4, layers=3, seed=5), dt=soft_dt(), threads=1)
         crossing = 0
         for _ in range(4):
-            sim._chunks = K.partition(sim.pi, sim.pj, sim.n_bodies, chunks)
+            sim._split_between_threads(chunks)
             crossing += int(np.sum(sim.pdelta[sim._chunks[2]] > 0))  # touching crossing pairs
             sim.step(500)  # a rebuild inside re-splits for one thread; split again every block
         finals.append(sim.snapshot())
@@ -89,7 +89,7 @@ def test_partition_covers_every_body_and_pair_once():
     sim = make("numba", small_column(n_side=4, layers=3, seed=5), dt=soft_dt(), threads=1)
     n, pi, pj = sim.n_bodies, sim.pi, sim.pj
     for chunks in (1, 2, 3, 7, n + 3):
-        body, pair, cross, off, recv = K.partition(pi, pj, n, chunks)
+        body, pair, cross, off, recv, cross_chunk, lanes, cross_blocks, events = K.partition(pi, pj, n, chunks)
         assert body[0] == 0 and body[-1] == n and np.all(np.diff(body) >= 0)
         assert pair[0] == 0 and pair[-1] == len(pi) and np.all(np.diff(pair) >= 0)
         owner = np.searchsorted(body, np.arange(n), side="right") - 1
@@ -101,6 +101,34 @@ def test_partition_covers_every_body_and_pair_once():
             got = recv[off[k]:off[k + 1]]
             assert np.all(pj[got] == k) and np.all(np.diff(got) > 0)
         assert off[-1] == len(cross)
+        for t in range(chunks):  # chunk t computes ahead the crossing pairs it owns
+            assert np.all(owner[pi[cross[cross_chunk[t]:cross_chunk[t + 1]]]] == t)
+        assert cross_chunk[0] == 0 and cross_chunk[-1] == len(cross)
+        assert lanes.shape[0] == cross_blocks.shape[0] == events.shape[0] == chunks
+
+
+def test_pair_store_round_trip_and_crossing_marks():
+    # The kernels keep each pair's constants and history in blocks of lanes; what goes in comes
+    # out unchanged, and only the pairs computed ahead are marked as not computed in the walk.
+    from granfail.backends.numba import kernels as K
+
+    sim = make("numba", small_column(n_side=4, layers=3, seed=5), dt=soft_dt(), threads=1)
+    sim.step(300)
+    npairs = len(sim.pi)
+    assert npairs > K.BATCH  # several blocks, the last one partly filled
+    rng = np.random.default_rng(0)
+    xi, delta = rng.normal(size=(npairs, 3)), rng.random(npairs)
+    pk = K.pair_constants(sim.pi, sim.pj, sim.rad, sim.mass, sim.mat, sim._coef, sim._mu)
+    store = K.pack_pairs(pk, xi, delta)
+    assert store.shape == (-(-npairs // K.BATCH), K.PAIR_FIELDS * K.BATCH)
+    back_xi, back_delta = K.unpack_history(store, npairs)
+    np.testing.assert_array_equal(back_xi, xi)
+    np.testing.assert_array_equal(back_delta, delta)
+    cross = K.partition(sim.pi, sim.pj, sim.n_bodies, 3)[2]
+    K.mark_own_pairs(store, cross)
+    own = store.reshape(-1, K.PAIR_FIELDS, K.BATCH)[:, K.P_OWN, :].ravel()[:npairs]
+    assert len(cross) > 0
+    assert np.array_equal(np.flatnonzero(own == 0.0), cross)
 
 
 def test_add_and_remove_bodies_keep_history_and_names():

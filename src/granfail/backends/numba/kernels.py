@@ -14,6 +14,10 @@ into a later chunk are computed beforehand into rows that their second body adds
 place (see :func:`compute_forces`). No two threads write the same memory, and every body sums
 the same terms in the same order whatever the number of threads, so results are bit-identical
 for any thread count.
+
+Pairs are computed in lanes of :data:`BATCH` (SIMD code): their constants and contact history
+live field by field in blocks (the pair store), the bodies' data is gathered into a lane buffer,
+the arithmetic runs without branches, and the results are added to the bodies in pair order.
 """
 
 from __future__ import annotations
@@ -22,8 +26,6 @@ import math
 
 import numpy as np
 from numba import njit, prange
-
-SQRT_FIVE_SIXTHS = math.sqrt(5.0 / 6.0)
 
 # Status codes returned by run_chunk / per-body error codes.
 STATUS_DONE = 0
@@ -97,94 +99,50 @@ def _contact(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, c0,
 
 
 #: Columns of the per-pair constants ``pk`` (set at each neighbour-list build, see
-#: :func:`pair_constants`): R*, m*, the four pair-table coefficients, mu, r_i + r_j, r_i, r_j,
-#: min(r_i, r_j). One sequential row per pair instead of scattered per-body and table reads.
+#: :func:`pair_constants`, and packed into the pair store by :func:`pack_pairs`): R*, m*, the
+#: four pair-table coefficients, mu, r_i + r_j, r_i, r_j, min(r_i, r_j).
 PK_WIDTH = 12
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def _pair_geometry(x, pk, p, i, j):
-    """Centre offset ``x_i - x_j``, squared distance and radius sum of pair p = (i, j)."""
-    dx = x[i, 0] - x[j, 0]
-    dy = x[i, 1] - x[j, 1]
-    dz = x[i, 2] - x[j, 2]
-    return dx, dy, dz, dx * dx + dy * dy + dz * dz, pk[p, 7]
-
-
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def _end_pair(p, pxi, pfn, pft, pdelta, pslide, pg):
-    """Surfaces apart: a contact that existed ends, its history and results are zeroed (pairs
-    that were apart already hold zeros, so the stores are skipped for them)."""
-    if pdelta[p] != 0.0:
-        for c in range(3):
-            pxi[p, c] = 0.0
-            pfn[p, c] = 0.0
-            pft[p, c] = 0.0
-        for c in range(PG_WIDTH):
-            pg[p, c] = 0.0
-        pdelta[p] = 0.0
-        pslide[p] = False
-
-
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, pk, pxi, pfn, pft, pdelta, pslide,
-                friction, shear_update, dt, store):
-    """Force of the touching pair p (centres apart): updates its history and overlap, stores its
-    snapshot results when ``store``; returns the force on i and the torques on i and j."""
-    r = math.sqrt(r2)
-    rinv = 1.0 / r
-    enx = dx * rinv
-    eny = dy * rinv
-    enz = dz * rinv
-    delta = radsum - r
-    cri = pk[p, 8] - 0.5 * delta
-    crj = pk[p, 9] - 0.5 * delta
-    fn, ft1, ft2, ft3, sl, pxi[p, 0], pxi[p, 1], pxi[p, 2] = _contact(
-        enx, eny, enz, delta,
-        v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
-        cri * w[i, 0] + crj * w[j, 0], cri * w[i, 1] + crj * w[j, 1], cri * w[i, 2] + crj * w[j, 2],
-        pk[p, 0], pk[p, 1], pk[p, 2], pk[p, 3], pk[p, 4], pk[p, 5], pk[p, 6],
-        friction, shear_update, dt, pxi[p, 0], pxi[p, 1], pxi[p, 2])
-    fnx = fn * enx
-    fny = fn * eny
-    fnz = fn * enz
-    pdelta[p] = delta
-    if store:
-        pfn[p, 0] = fnx
-        pfn[p, 1] = fny
-        pfn[p, 2] = fnz
-        pft[p, 0] = ft1
-        pft[p, 1] = ft2
-        pft[p, 2] = ft3
-        pslide[p] = sl
-    # en x Ft and the lever arms, not the torques: the products -cr (en x Ft) are formed where
-    # they are added (see _add_pair, _add_row), so that with fused multiply-adds both paths round
-    # alike
-    return (fnx + ft1, fny + ft2, fnz + ft3, eny * ft3 - enz * ft2, enz * ft1 - enx * ft3, enx * ft2 - eny * ft1,
-            cri, crj, delta / pk[p, 10])
-
-
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def _add_pair(i, j, res, f, tq, err, errval, max_overlap):
-    """Add the result ``res`` of :func:`_pair_force` to bodies i and j (and flag an overlap)."""
+def _add_pair(i, j, res, acc, f, tq, err, errval, max_overlap):
+    """Add the result ``res`` of the pair (i, j) (lane results, see :func:`_lane_forces`) to body j and
+    to ``acc``, body i's force and torque held in registers (see :func:`_hold`); flag an
+    overlap. Returns the new ``acc``."""
     gx, gy, gz, tor1, tor2, tor3, cri, crj, ratio = res
-    if ratio > max_overlap:
-        err[i] = ERR_OVERLAP
-        err[j] = ERR_OVERLAP
+    if ratio > max_overlap:  # (inf: coincident centres)
+        code = ERR_COINCIDENT if ratio == np.inf else ERR_OVERLAP
+        err[i] = code
+        err[j] = code
         errval[i] = ratio
         errval[j] = ratio
-    f[i, 0] += gx
-    f[i, 1] += gy
-    f[i, 2] += gz
-    tq[i, 0] += -cri * tor1
-    tq[i, 1] += -cri * tor2
-    tq[i, 2] += -cri * tor3
     f[j, 0] -= gx
     f[j, 1] -= gy
     f[j, 2] -= gz
     tq[j, 0] += -crj * tor1
     tq[j, 1] += -crj * tor2
     tq[j, 2] += -crj * tor3
+    return (acc[0] + gx, acc[1] + gy, acc[2] + gz,
+            acc[3] + -cri * tor1, acc[4] + -cri * tor2, acc[5] + -cri * tor3)
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _hold(k, f, tq):
+    """Body k's force and torque, to be summed in registers while its pairs are walked (its
+    pairs are consecutive and nothing else adds to it meanwhile: the same sums in the same order
+    as adding in memory; measured 2x faster than adding in memory after a batch)."""
+    return f[k, 0], f[k, 1], f[k, 2], tq[k, 0], tq[k, 1], tq[k, 2]
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _put(k, acc, f, tq):
+    """Store what :func:`_hold` took from body k."""
+    f[k, 0] = acc[0]
+    f[k, 1] = acc[1]
+    f[k, 2] = acc[2]
+    tq[k, 0] = acc[3]
+    tq[k, 1] = acc[4]
+    tq[k, 2] = acc[5]
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
@@ -328,10 +286,139 @@ def _walls_of_body(k, x, v, w, rad, mass, mat, wall_type, wall_p, wall_n, wall_r
     errval[k] = val
 
 
+#: The pairs are computed in lanes of ``BATCH``: pair p is lane ``p % BATCH`` of block
+#: ``p // BATCH``. A block keeps its pairs' constants and contact history field by field (field
+#: f of lane k at ``f * BATCH + k`` of the block's row in ``pstore``); each step the bodies'
+#: positions and velocities are gathered into a lane buffer of the same shape, the contact
+#: arithmetic runs over the lanes in a loop without branches (SIMD code: a pair apart is computed
+#: too and its result discarded by a select), and the results are added to the bodies in pair
+#: order. Measured on the settled 2,400-bead column (8,149 listed pairs, 4,553 touching): the
+#: vectorised arithmetic of all listed pairs ~55 us per step, the gather ~30 us; gathering only
+#: the touching pairs with their constants and history (no persistent blocks) moved more data
+#: than the arithmetic saved, and was no faster than scalar code.
+BATCH = 64
+# fields of a block (persistent): pair constants (set at each neighbour-list build), whether the
+# pair is computed in its chunk's walk (0 for pairs computed ahead, see compute_forces), history
+P_RADSUM, P_REFF, P_MEFF, P_C0, P_C1, P_C2, P_C3, P_MU, P_RI, P_RJ, P_INV_RMIN, P_OWN = range(12)
+P_XI0, P_XI1, P_XI2, P_DELTA = 12, 13, 14, 15
+PAIR_FIELDS = 16
+# fields of the lane buffer (rewritten every step): inputs gathered from the bodies ...
+L_DX, L_DY, L_DZ, L_VRX, L_VRY, L_VRZ, L_WIX, L_WIY, L_WIZ, L_WJX, L_WJY, L_WJZ = range(12)
+# ... and results: force on i, en x Ft, lever arms, overlap / smaller radius (0 apart, inf for
+# coincident centres), then the snapshot results (normal force, tangential force, sliding)
+L_GX, L_GY, L_GZ, L_TX, L_TY, L_TZ, L_CRI, L_CRJ, L_RATIO = 12, 13, 14, 15, 16, 17, 18, 19, 20
+L_FNX, L_FNY, L_FNZ, L_FTX, L_FTY, L_FTZ, L_SLIDE = 21, 22, 23, 24, 25, 26, 27
+# 1 where the lane adds something to a body (touching, coincident, or computed ahead)
+L_ADDS = 28
+LANE_FIELDS = 29
+_LANE_MASK = BATCH - 1
+_LANE_SHIFT = 6  # log2(BATCH)
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _gather_lane(buf, k, i, j, x, v, w):
+    """Inputs of the pair (i, j) in lane k: centre offset, relative velocity, both spins."""
+    buf[L_DX * BATCH + k] = x[i, 0] - x[j, 0]
+    buf[L_DY * BATCH + k] = x[i, 1] - x[j, 1]
+    buf[L_DZ * BATCH + k] = x[i, 2] - x[j, 2]
+    buf[L_VRX * BATCH + k] = v[i, 0] - v[j, 0]
+    buf[L_VRY * BATCH + k] = v[i, 1] - v[j, 1]
+    buf[L_VRZ * BATCH + k] = v[i, 2] - v[j, 2]
+    buf[L_WIX * BATCH + k] = w[i, 0]
+    buf[L_WIY * BATCH + k] = w[i, 1]
+    buf[L_WIZ * BATCH + k] = w[i, 2]
+    buf[L_WJX * BATCH + k] = w[j, 0]
+    buf[L_WJY * BATCH + k] = w[j, 1]
+    buf[L_WJZ * BATCH + k] = w[j, 2]
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _lane_forces(blk, buf, k0, k1, friction, shear_update, dt):
+    """Contact forces of lanes ``k0:k1`` (block ``blk``, gathered inputs and results in ``buf``).
+
+    A lane whose surfaces are apart gets zero results and, if its pair is computed here
+    (``P_OWN``), zero history; coincident centres give the ratio inf (the caller reports it) and
+    leave the history as it is. Selects, not branches, so the loop compiles to SIMD code.
+    """
+    for k in range(k0, k1):
+        dx = buf[L_DX * BATCH + k]
+        dy = buf[L_DY * BATCH + k]
+        dz = buf[L_DZ * BATCH + k]
+        r2 = dx * dx + dy * dy + dz * dz
+        radsum = blk[P_RADSUM * BATCH + k]
+        own = blk[P_OWN * BATCH + k] != 0.0
+        coincident = own & (r2 == 0.0)
+        live = own & (r2 < radsum * radsum) & (r2 != 0.0)
+        keep = not (own & (r2 >= radsum * radsum))  # history stays (not ours, or coincident)
+        r = math.sqrt(r2)
+        rinv = 1.0 / r
+        enx = dx * rinv
+        eny = dy * rinv
+        enz = dz * rinv
+        delta = radsum - r
+        cri = blk[P_RI * BATCH + k] - 0.5 * delta
+        crj = blk[P_RJ * BATCH + k] - 0.5 * delta
+        xi0_in = blk[P_XI0 * BATCH + k]
+        xi1_in = blk[P_XI1 * BATCH + k]
+        xi2_in = blk[P_XI2 * BATCH + k]
+        fn, ft1, ft2, ft3, sl, xi0, xi1, xi2 = _contact(
+            enx, eny, enz, delta, buf[L_VRX * BATCH + k], buf[L_VRY * BATCH + k], buf[L_VRZ * BATCH + k],
+            cri * buf[L_WIX * BATCH + k] + crj * buf[L_WJX * BATCH + k],
+            cri * buf[L_WIY * BATCH + k] + crj * buf[L_WJY * BATCH + k],
+            cri * buf[L_WIZ * BATCH + k] + crj * buf[L_WJZ * BATCH + k],
+            blk[P_REFF * BATCH + k], blk[P_MEFF * BATCH + k], blk[P_C0 * BATCH + k], blk[P_C1 * BATCH + k],
+            blk[P_C2 * BATCH + k], blk[P_C3 * BATCH + k], blk[P_MU * BATCH + k], friction, shear_update, dt,
+            xi0_in, xi1_in, xi2_in)
+        blk[P_XI0 * BATCH + k] = xi0 if live else (xi0_in if keep else 0.0)
+        blk[P_XI1 * BATCH + k] = xi1 if live else (xi1_in if keep else 0.0)
+        blk[P_XI2 * BATCH + k] = xi2 if live else (xi2_in if keep else 0.0)
+        delta_in = blk[P_DELTA * BATCH + k]
+        blk[P_DELTA * BATCH + k] = delta if live else (radsum if coincident else (delta_in if keep else 0.0))
+        fnx = fn * enx if live else 0.0
+        fny = fn * eny if live else 0.0
+        fnz = fn * enz if live else 0.0
+        ft1 = ft1 if live else 0.0
+        ft2 = ft2 if live else 0.0
+        ft3 = ft3 if live else 0.0
+        buf[L_FNX * BATCH + k] = fnx
+        buf[L_FNY * BATCH + k] = fny
+        buf[L_FNZ * BATCH + k] = fnz
+        buf[L_FTX * BATCH + k] = ft1
+        buf[L_FTY * BATCH + k] = ft2
+        buf[L_FTZ * BATCH + k] = ft3
+        buf[L_SLIDE * BATCH + k] = 1.0 if (live & sl) else 0.0
+        buf[L_GX * BATCH + k] = fnx + ft1
+        buf[L_GY * BATCH + k] = fny + ft2
+        buf[L_GZ * BATCH + k] = fnz + ft3
+        # en x Ft and the lever arms, not the torques: the products -cr (en x Ft) are formed where
+        # they are added (see _add_pair, _add_row, _walls_of_body), so that with fused
+        # multiply-adds every path rounds alike
+        buf[L_TX * BATCH + k] = eny * ft3 - enz * ft2 if live else 0.0
+        buf[L_TY * BATCH + k] = enz * ft1 - enx * ft3 if live else 0.0
+        buf[L_TZ * BATCH + k] = enx * ft2 - eny * ft1 if live else 0.0
+        buf[L_CRI * BATCH + k] = cri if live else 0.0
+        buf[L_CRJ * BATCH + k] = crj if live else 0.0
+        # (times the inverse: the ratio only guards the overlap limit, and a division is costly)
+        buf[L_RATIO * BATCH + k] = delta * blk[P_INV_RMIN * BATCH + k] if live else (np.inf if coincident else 0.0)
+        buf[L_ADDS * BATCH + k] = 1.0 if (live | coincident | (not own)) else 0.0
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _store_lane(buf, k, p, pfn, pft, pslide):
+    """Snapshot results of lane k for pair p."""
+    pfn[p, 0] = buf[L_FNX * BATCH + k]
+    pfn[p, 1] = buf[L_FNY * BATCH + k]
+    pfn[p, 2] = buf[L_FNZ * BATCH + k]
+    pft[p, 0] = buf[L_FTX * BATCH + k]
+    pft[p, 1] = buf[L_FTY * BATCH + k]
+    pft[p, 2] = buf[L_FTZ * BATCH + k]
+    pslide[p] = buf[L_SLIDE * BATCH + k] != 0.0
+
+
 @njit(cache=True, parallel=True, error_model="numpy", fastmath={"contract"})
 def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time, dt,
-                   pi, pj, pk, pxi, pfn, pft, pdelta, pslide, pg,
-                   chunk_body, chunk_pair, cross, cross_off, cross_pair,
+                   pi, pj, pstore, pfn, pft, pslide, pg,
+                   chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
                    wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list,
                    wxi, wfn, wft, wdelta, wslide,
                    coef, mu, friction, shear_update, max_overlap, store, f, tq, err, errval):
@@ -341,56 +428,101 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
     owns its bodies and the pairs whose first body it owns. Pairs whose second body lies in a
     later chunk are computed first, in parallel, into the rows ``pg``; then every chunk, in
     parallel, starts each of its bodies with gravity and the external force, adds the crossing
-    pairs it receives, walks its own pairs in order (adding each force to both bodies as it is
-    computed, or a crossing pair's row to its first body), and adds each body's walls last. So
-    every body sums the same terms in the same order as one thread walking all pairs does:
-    results are bit-identical for any thread count. Per-contact results for snapshots are
-    stored only when ``store`` (the shear history ``pxi`` and overlaps ``pdelta`` always).
+    pairs it receives, walks its own pairs in order (adding each force to both bodies, or a
+    crossing pair's row to its first body), and adds each body's walls last. So every body sums
+    the same terms in the same order as one thread walking all pairs does: results are
+    bit-identical for any thread count. Pairs are computed in lanes (see :data:`BATCH`; chunk t
+    uses the scratch rows ``lanes[t]``, ``cross_blocks[t]`` and ``events[t]``); their history
+    lives in ``pstore``. Per-contact results for snapshots are stored only when ``store``.
     """
     nchunks = chunk_body.shape[0] - 1
-    for e in prange(cross.shape[0]):
-        p = np.uint64(cross[e])
-        i = np.uint64(pi[p])
-        j = np.uint64(pj[p])
-        dx, dy, dz, r2, radsum = _pair_geometry(x, pk, p, i, j)
-        if r2 >= radsum * radsum:
-            _end_pair(p, pxi, pfn, pft, pdelta, pslide, pg)
-        elif r2 == 0.0:
-            pdelta[p] = radsum
-            for c in range(PG_WIDTH - 1):
-                pg[p, c] = 0.0
-            pg[p, PG_WIDTH - 1] = np.inf
-        else:
-            (pg[p, 0], pg[p, 1], pg[p, 2], pg[p, 3], pg[p, 4], pg[p, 5], pg[p, 6], pg[p, 7],
-             pg[p, 8]) = _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, pk, pxi, pfn, pft,
-                                     pdelta, pslide, friction, shear_update, dt, store)
+    for t in prange(nchunks):
+        buf = lanes[t]
+        blk = cross_blocks[t]
+        ev = events[t]
+        e = cross_chunk[t]
+        e_end = cross_chunk[t + 1]
+        while e < e_end:
+            # the crossing pairs, a batch at a time, copied into a block of their own
+            n = min(BATCH, e_end - e)
+            for k in range(n):
+                p = np.uint64(cross[e + k])
+                src = pstore[p >> np.uint64(_LANE_SHIFT)]
+                lane = p & np.uint64(_LANE_MASK)
+                for c in range(PAIR_FIELDS):
+                    blk[c * BATCH + k] = src[c * BATCH + lane]
+                blk[P_OWN * BATCH + k] = 1.0
+                _gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
+                ev[k] = p
+            _lane_forces(blk, buf, 0, n, friction, shear_update, dt)
+            for k in range(n):
+                p = np.uint64(ev[k])
+                dst = pstore[p >> np.uint64(_LANE_SHIFT)]
+                lane = p & np.uint64(_LANE_MASK)
+                for c in range(P_XI0, PAIR_FIELDS):
+                    dst[c * BATCH + lane] = blk[c * BATCH + k]
+                for c in range(PG_WIDTH):
+                    pg[p, c] = buf[(L_GX + c) * BATCH + k]
+                if store:
+                    _store_lane(buf, k, p, pfn, pft, pslide)
+            e += n
     for t in prange(nchunks):
         b0 = np.uint64(chunk_body[t])
         b1 = np.uint64(chunk_body[t + 1])
+        buf = lanes[t]
+        ev = events[t]
         for k in range(b0, b1):
             _start_body(k, f, tq, err, errval, mass, gravity, ext0, extrate, ext_t0, time)
             for e in range(cross_off[k], cross_off[k + 1]):  # crossing pairs ending here, in order
                 _add_row(k, cross_pair[e], 1, pg, f, tq, err, errval, max_overlap)
-        for q in range(chunk_pair[t], chunk_pair[t + 1]):
-            p = np.uint64(q)  # unsigned indices: no negative-index wrap-around code
-            i = np.uint64(pi[p])
-            j = np.uint64(pj[p])
-            if j >= b1:
-                _add_row(i, p, 0, pg, f, tq, err, errval, max_overlap)
-                continue
-            dx, dy, dz, r2, radsum = _pair_geometry(x, pk, p, i, j)
-            if r2 >= radsum * radsum:
-                _end_pair(p, pxi, pfn, pft, pdelta, pslide, pg)
-            elif r2 == 0.0:
-                pdelta[p] = radsum
-                err[i] = ERR_COINCIDENT
-                err[j] = ERR_COINCIDENT
-                errval[i] = np.inf
-                errval[j] = np.inf
-            else:
-                res = _pair_force(p, i, j, dx, dy, dz, r2, radsum, x, v, w, pk, pxi, pfn, pft, pdelta, pslide,
-                                  friction, shear_update, dt, store)
-                _add_pair(i, j, res, f, tq, err, errval, max_overlap)
+        q = np.uint64(chunk_pair[t])  # unsigned indices: no negative-index wrap-around code
+        q_end = np.uint64(chunk_pair[t + 1])
+        while q < q_end:
+            # the chunk's pairs in block q // BATCH
+            base = q & ~np.uint64(_LANE_MASK)
+            blk = pstore[q >> np.uint64(_LANE_SHIFT)]
+            k0 = q - base
+            k1 = min(np.uint64(BATCH), q_end - base)
+            for k in range(k0, k1):
+                p = base + k
+                _gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
+            _lane_forces(blk, buf, k0, k1, friction, shear_update, dt)
+            nadds = 0
+            for k in range(k0, k1):  # the lanes that add something, without a branch
+                ev[nadds] = k
+                nadds += 1 if buf[L_ADDS * BATCH + k] != 0.0 else 0
+            held = b0  # the body whose force and torque are in acc (when holding)
+            holding = False
+            acc = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            for m in range(nadds):
+                k = np.uint64(ev[m])
+                p = base + k
+                i = np.uint64(pi[p])
+                j = np.uint64(pj[p])
+                if j >= b1:  # computed ahead (crossing into a later chunk): add its row
+                    if holding:
+                        _put(held, acc, f, tq)
+                        holding = False
+                    _add_row(i, p, 0, pg, f, tq, err, errval, max_overlap)
+                    continue
+                if not holding or i != held:
+                    if holding:
+                        _put(held, acc, f, tq)
+                    held = i
+                    holding = True
+                    acc = _hold(i, f, tq)
+                res = (buf[L_GX * BATCH + k], buf[L_GY * BATCH + k], buf[L_GZ * BATCH + k],
+                       buf[L_TX * BATCH + k], buf[L_TY * BATCH + k], buf[L_TZ * BATCH + k],
+                       buf[L_CRI * BATCH + k], buf[L_CRJ * BATCH + k], buf[L_RATIO * BATCH + k])
+                acc = _add_pair(i, j, res, acc, f, tq, err, errval, max_overlap)
+            if holding:
+                _put(held, acc, f, tq)
+            if store:
+                for k in range(k0, k1):
+                    p = base + k
+                    if np.uint64(pj[p]) < b1:
+                        _store_lane(buf, k, p, pfn, pft, pslide)
+            q = base + k1
         for k in range(b0, b1):
             _walls_of_body(k, x, v, w, rad, mass, mat, wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off,
                            wall_list, wxi, wfn, wft, wdelta, wslide, coef, mu, friction, shear_update, dt,
@@ -419,8 +551,8 @@ def _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
 def run_chunk(nsteps, step0, dt, skin_half_sq,
               x, v, w, f, tq, x_ref, rad, mass, inv_mass, inv_inertia, mat,
               ext0, extrate, ext_t0, gravity,
-              pi, pj, pk, pxi, pfn, pft, pdelta, pslide, pg,
-              chunk_body, chunk_pair, cross, cross_off, cross_pair,
+              pi, pj, pstore, pfn, pft, pslide, pg,
+              chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
               wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list, wxi, wfn, wft, wdelta, wslide,
               coef, mu, friction, max_overlap, err, errval):
     """Take up to ``nsteps`` velocity-Verlet steps.
@@ -446,11 +578,11 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
                 x[k, c] += dt * v[k, c]
         time = (step0 + s + 1) * dt
         compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time, dt,
-                       pi, pj, pk, pxi, pfn, pft, pdelta, pslide, pg,
-                       chunk_body, chunk_pair, cross, cross_off, cross_pair,
+                       pi, pj, pstore, pfn, pft, pslide, pg,
+                       chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
                        wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list,
                        wxi, wfn, wft, wdelta, wslide,
-                       coef, mu, friction, True, max_overlap, s == nsteps - 1, f, tq, err, errval)
+                       coef, mu, friction, nsteps > 0, max_overlap, s == nsteps - 1, f, tq, err, errval)
         for k in prange(n):
             _flag_nonfinite(k, f, err, errval)
             for c in range(3):
@@ -591,6 +723,45 @@ def pair_constants(pi, pj, rad, mass, mat, coef, mu):
     return pk
 
 
+def pack_pairs(pk, pxi, pdelta):
+    """The pair store of :func:`compute_forces`: per block of ``BATCH`` pairs, the constants
+    ``pk`` (see :func:`pair_constants`), the history ``pxi`` and the overlaps ``pdelta``, field
+    by field (every pair marked as computed in its chunk's walk)."""
+    npairs = pk.shape[0]
+    nblocks = max(1, -(-npairs // BATCH))
+    fields = np.zeros((PAIR_FIELDS, nblocks * BATCH))
+    for field, column in ((P_RADSUM, 7), (P_REFF, 0), (P_MEFF, 1), (P_C0, 2), (P_C1, 3), (P_C2, 4),
+                          (P_C3, 5), (P_MU, 6), (P_RI, 8), (P_RJ, 9)):
+        fields[field, :npairs] = pk[:, column]
+    fields[P_INV_RMIN, :npairs] = 1.0 / pk[:, 10]
+    fields[P_OWN, :npairs] = 1.0
+    fields[P_XI0:P_XI2 + 1, :npairs] = pxi.T
+    fields[P_DELTA, :npairs] = pdelta
+    return np.ascontiguousarray(fields.reshape(PAIR_FIELDS, nblocks, BATCH).transpose(1, 0, 2)
+                                .reshape(nblocks, PAIR_FIELDS * BATCH))
+
+
+def _store_fields(pstore):
+    """View of the pair store as (block, field, lane)."""
+    return pstore.reshape(pstore.shape[0], PAIR_FIELDS, BATCH)
+
+
+def mark_own_pairs(pstore, cross):
+    """Mark the pairs ``cross`` (computed ahead, see :func:`partition`) in the pair store."""
+    view = _store_fields(pstore)
+    view[:, P_OWN, :] = 1.0
+    view[cross // BATCH, P_OWN, cross % BATCH] = 0.0
+
+
+def unpack_history(pstore, npairs):
+    """Shear history ``(npairs, 3)`` and overlaps ``(npairs,)`` from the pair store."""
+    view = _store_fields(pstore)
+    xi = np.empty((npairs, 3))
+    for c in range(3):
+        xi[:, c] = view[:, P_XI0 + c, :].ravel()[:npairs]
+    return xi, view[:, P_DELTA, :].ravel()[:npairs].copy()
+
+
 @njit(cache=True, error_model="numpy")
 def carry_pairs(old_i, old_j, old_data, new_i, new_j, n):
     """Rows of ``old_data`` (per-pair history and results) for the new pair list, zero for new pairs.
@@ -649,10 +820,14 @@ def build_wall_list(x, rad, wall_type, wall_p, wall_n, wall_r, wdelta, skin):
 def partition(pi, pj, n, nchunks):
     """Split bodies into ``nchunks`` contiguous chunks with about equal numbers of pairs.
 
-    Returns ``(chunk_body, chunk_pair, cross, cross_off, cross_pair)``: chunk t owns bodies
-    ``chunk_body[t]:chunk_body[t+1]`` and pairs ``chunk_pair[t]:chunk_pair[t+1]`` (the pairs are
-    sorted by their first body); ``cross`` lists the pairs whose second body lies in a later
-    chunk, and body k receives ``cross_pair[cross_off[k]:cross_off[k+1]]`` (in pair order).
+    Returns ``(chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes,
+    cross_blocks, events)``: chunk t owns bodies ``chunk_body[t]:chunk_body[t+1]`` and pairs
+    ``chunk_pair[t]:chunk_pair[t+1]`` (the pairs are sorted by their first body); ``cross`` lists
+    the pairs whose second body lies in a later chunk (chunk t's are
+    ``cross[cross_chunk[t]:cross_chunk[t+1]]``), and body k receives
+    ``cross_pair[cross_off[k]:cross_off[k+1]]`` (in pair order); ``lanes``, ``cross_blocks``
+    and ``events`` are each chunk's scratch rows for :func:`compute_forces`. Mark the crossing
+    pairs in the pair store with :func:`mark_own_pairs`.
     """
     npairs = pi.shape[0]
     first = np.searchsorted(pi, np.arange(n + 1))  # first pair whose first body is >= k
@@ -664,4 +839,8 @@ def partition(pi, pj, n, nchunks):
     cross = np.flatnonzero(owner[pi] != owner[pj]).astype(np.int64)
     cross_pair = cross[np.argsort(pj[cross], kind="stable")]
     cross_off = np.searchsorted(pj[cross_pair], np.arange(n + 1)).astype(np.int64)
-    return chunk_body, chunk_pair, cross, cross_off, cross_pair
+    cross_chunk = np.searchsorted(cross, chunk_pair).astype(np.int64)
+    lanes = np.zeros((nchunks, LANE_FIELDS * BATCH))
+    cross_blocks = np.zeros((nchunks, PAIR_FIELDS * BATCH))
+    events = np.zeros((nchunks, BATCH), np.uint64)
+    return chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events

@@ -172,25 +172,36 @@ class NumbaSimulator(Simulator):
         states do not store it: the constants of each listed pair, the split of bodies and pairs
         between threads, the scratch rows of crossing pairs, and the walls each body can reach
         before the next rebuild."""
-        self.pk = K.pair_constants(self.pi, self.pj, self.rad, self.mass, self.mat, self._coef, self._mu)
+        pk = K.pair_constants(self.pi, self.pj, self.rad, self.mass, self.mat, self._coef, self._mu)
+        self.pstore = K.pack_pairs(pk, self.pxi, self.pdelta)
         self.pg = np.zeros((self.pi.shape[0], K.PG_WIDTH))
-        self._chunks = K.partition(self.pi, self.pj, self.n_bodies, self.threads)
+        self._split_between_threads(self.threads)
         self.wall_off, self.wall_list = K.build_wall_list(self.x_ref, self.rad, self._wall_type, self._wall_p,
                                                           self._wall_n, self._wall_r, self.wdelta,
                                                           float(self._skin))
+
+    def _split_between_threads(self, nchunks: int) -> None:
+        """Split bodies and pairs into ``nchunks`` chunks (one per thread; see kernels.partition)."""
+        self._chunks = K.partition(self.pi, self.pj, self.n_bodies, nchunks)
+        K.mark_own_pairs(self.pstore, self._chunks[2])
+
+    def _pull_history(self) -> None:
+        """Copy the shear history and overlaps out of the kernels' pair store (after they ran)."""
+        self.pxi, self.pdelta = K.unpack_history(self.pstore, self.pi.shape[0])
 
     def _forces(self, shear_update: bool) -> None:
         """Recompute forces at the current state (after creation or a change of bodies)."""
         self._set_threads()
         K.compute_forces(self.x, self.v, self.w, self.rad, self.mass, self.mat, self.ext0, self.extrate,
                          self.ext_t0, self._gravity, self.time, self.options.dt,
-                         self.pi, self.pj, self.pk, self.pxi, self.pfn, self.pft, self.pdelta, self.pslide,
-                         self.pg, *self._chunks,
+                         self.pi, self.pj, self.pstore, self.pfn, self.pft, self.pslide, self.pg,
+                         *self._chunks,
                          self._wall_type, self._wall_p, self._wall_n, self._wall_r, self._wall_mat,
                          self.wall_off, self.wall_list, self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
                          self._coef, self._mu, self._friction, shear_update,
                          self.options.max_overlap_fraction, True,
                          self.f, self.tq, self.err, self.errval)
+        self._pull_history()
         bad = ~np.isfinite(self.f).all(axis=1) & (self.err == K.ERR_NONE)
         self.err[bad] = K.ERR_NONFINITE
         self.errval[bad] = self.f[bad].sum(axis=1)
@@ -239,12 +250,13 @@ class NumbaSimulator(Simulator):
                 chunk, self._step, self.options.dt, half_sq,
                 self.x, self.v, self.w, self.f, self.tq, self.x_ref, self.rad, self.mass, self.inv_mass,
                 self.inv_inertia, self.mat, self.ext0, self.extrate, self.ext_t0, self._gravity,
-                self.pi, self.pj, self.pk, self.pxi, self.pfn, self.pft, self.pdelta, self.pslide, self.pg,
+                self.pi, self.pj, self.pstore, self.pfn, self.pft, self.pslide, self.pg,
                 *self._chunks,
                 self._wall_type, self._wall_p, self._wall_n, self._wall_r, self._wall_mat,
                 self.wall_off, self.wall_list, self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
                 self._coef, self._mu, self._friction,
                 self.options.max_overlap_fraction, self.err, self.errval)
+            self._pull_history()
             self._step += int(taken)
             remaining -= int(taken)
             if status == K.STATUS_REBUILD:
