@@ -824,7 +824,7 @@ def partition(pi, pj, n, nchunks):
     cross_blocks, events)``: chunk t owns bodies ``chunk_body[t]:chunk_body[t+1]`` and pairs
     ``chunk_pair[t]:chunk_pair[t+1]`` (the pairs are sorted by their first body); ``cross`` lists
     the pairs whose second body lies in a later chunk (chunk t's are
-    ``cross[cross_chunk[t]:cross_chunk[t+1]]``), and body k receives
+    ``cross[cross_chunk[t]:cross_chunk[t+1]]``, an even share), and body k receives
     ``cross_pair[cross_off[k]:cross_off[k+1]]`` (in pair order); ``lanes``, ``cross_blocks``
     and ``events`` are each chunk's scratch rows for :func:`compute_forces`. Mark the crossing
     pairs in the pair store with :func:`mark_own_pairs`.
@@ -839,7 +839,9 @@ def partition(pi, pj, n, nchunks):
     cross = np.flatnonzero(owner[pi] != owner[pj]).astype(np.int64)
     cross_pair = cross[np.argsort(pj[cross], kind="stable")]
     cross_off = np.searchsorted(pj[cross_pair], np.arange(n + 1)).astype(np.int64)
-    cross_chunk = np.searchsorted(cross, chunk_pair).astype(np.int64)
+    # any thread may compute any crossing pair (each writes only its own slot and row): share
+    # them out evenly
+    cross_chunk = (np.arange(nchunks + 1) * cross.shape[0]) // max(nchunks, 1)
     lanes = np.zeros((nchunks, LANE_FIELDS * BATCH))
     cross_blocks = np.zeros((nchunks, PAIR_FIELDS * BATCH))
     events = np.zeros((nchunks, BATCH), np.uint64)
