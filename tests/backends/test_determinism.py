@@ -101,9 +101,9 @@ def test_partition_covers_every_body_and_pair_once():
             got = recv[off[k]:off[k + 1]]
             assert np.all(pj[got] == k) and np.all(np.diff(got) > 0)
         assert off[-1] == len(cross)
-        for t in range(chunks):  # chunk t computes ahead the crossing pairs it owns
-            assert np.all(owner[pi[cross[cross_chunk[t]:cross_chunk[t + 1]]]] == t)
+        # the crossing pairs are shared out evenly between the chunks to be computed ahead
         assert cross_chunk[0] == 0 and cross_chunk[-1] == len(cross)
+        assert np.all(np.diff(cross_chunk) >= 0) and np.ptp(np.diff(cross_chunk)) <= 1
         assert lanes.shape[0] == cross_blocks.shape[0] == events.shape[0] == chunks
 
 
