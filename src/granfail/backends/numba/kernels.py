@@ -192,100 +192,6 @@ def _add_row(k, p, side, pg, f, tq, err, errval, max_overlap):
         tq[k, 2] += -pg[p, 7] * pg[p, 5]
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def _walls_of_body(k, x, v, w, rad, mass, mat, wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list,
-                   wxi, wfn, wft, wdelta, wslide, coef, mu, friction, shear_update, dt, max_overlap, store,
-                   f, tq, err, errval):
-    """Add body k's wall contacts (after its pairs)."""
-    if wall_off[k] == wall_off[k + 1]:
-        return  # most bodies: no wall within reach
-    code = err[k]
-    val = errval[k]
-    fx = f[k, 0]
-    fy = f[k, 1]
-    fz = f[k, 2]
-    tx = tq[k, 0]
-    ty = tq[k, 1]
-    tz = tq[k, 2]
-    for e in range(wall_off[k], wall_off[k + 1]):  # the walls body k may touch (in wall order)
-        wi = wall_list[e]
-        if wall_type[wi] == WALL_PLANE:
-            nx = wall_n[wi, 0]
-            ny = wall_n[wi, 1]
-            nz = wall_n[wi, 2]
-            dist = ((x[k, 0] - wall_p[wi, 0]) * nx + (x[k, 1] - wall_p[wi, 1]) * ny
-                    + (x[k, 2] - wall_p[wi, 2]) * nz)
-            enx = nx
-            eny = ny
-            enz = nz
-        else:
-            rx = x[k, 0] - wall_p[wi, 0]
-            ry = x[k, 1] - wall_p[wi, 1]
-            rho2 = rx * rx + ry * ry
-            inner = wall_r[wi] - rad[k]
-            enx = 0.0
-            eny = 0.0
-            enz = 0.0
-            if inner > 0.0 and rho2 < inner * inner:
-                # clearly inside: no contact (skips the square root for most bodies)
-                dist = rad[k]
-            else:
-                rho = math.sqrt(rho2)
-                dist = wall_r[wi] - rho
-                if rho > 0.0:
-                    enx = -rx / rho
-                    eny = -ry / rho
-        if dist >= rad[k]:
-            if wdelta[k, wi] == 0.0:
-                continue
-            for c in range(3):
-                wxi[k, wi, c] = 0.0
-                wfn[k, wi, c] = 0.0
-                wft[k, wi, c] = 0.0
-            wdelta[k, wi] = 0.0
-            wslide[k, wi] = False
-            continue
-        if dist <= 0.0:
-            code = ERR_THROUGH_WALL
-            val = dist
-            continue
-        delta = rad[k] - dist
-        if delta > max_overlap * rad[k] and code == ERR_NONE:
-            code = ERR_OVERLAP
-            val = delta / rad[k]
-        cr = rad[k] - 0.5 * delta
-        a = mat[k]
-        b = wall_mat[wi]
-        fn, ft1, ft2, ft3, sl, wxi[k, wi, 0], wxi[k, wi, 1], wxi[k, wi, 2] = _contact(
-            enx, eny, enz, delta, v[k, 0], v[k, 1], v[k, 2],
-            cr * w[k, 0], cr * w[k, 1], cr * w[k, 2], rad[k], mass[k],
-            coef[a, b, 0], coef[a, b, 1], coef[a, b, 2], coef[a, b, 3], mu[a, b],
-            friction, shear_update, dt, wxi[k, wi, 0], wxi[k, wi, 1], wxi[k, wi, 2])
-        wdelta[k, wi] = delta
-        if store:
-            wfn[k, wi, 0] = fn * enx
-            wfn[k, wi, 1] = fn * eny
-            wfn[k, wi, 2] = fn * enz
-            wft[k, wi, 0] = ft1
-            wft[k, wi, 1] = ft2
-            wft[k, wi, 2] = ft3
-            wslide[k, wi] = sl
-        fx += fn * enx + ft1
-        fy += fn * eny + ft2
-        fz += fn * enz + ft3
-        tx += -cr * (eny * ft3 - enz * ft2)
-        ty += -cr * (enz * ft1 - enx * ft3)
-        tz += -cr * (enx * ft2 - eny * ft1)
-    f[k, 0] = fx
-    f[k, 1] = fy
-    f[k, 2] = fz
-    tq[k, 0] = tx
-    tq[k, 1] = ty
-    tq[k, 2] = tz
-    err[k] = code
-    errval[k] = val
-
-
 #: The pairs are computed in lanes of ``BATCH``: pair p is lane ``p % BATCH`` of block
 #: ``p // BATCH``. A block keeps its pairs' constants and contact history field by field (field
 #: f of lane k at ``f * BATCH + k`` of the block's row in ``pstore``); each step the bodies'
@@ -347,9 +253,12 @@ def _lane_forces(blk, buf, k0, k1, friction, shear_update, dt):
         r2 = dx * dx + dy * dy + dz * dz
         radsum = blk[P_RADSUM * BATCH + k]
         own = blk[P_OWN * BATCH + k] != 0.0
+        apart = r2 >= radsum * radsum
         coincident = own & (r2 == 0.0)
-        live = own & (r2 < radsum * radsum) & (r2 != 0.0)
-        keep = not (own & (r2 >= radsum * radsum))  # history stays (not ours, or coincident)
+        # (written as "not apart", not "r2 < ...": a NaN distance must give a NaN force, which
+        # stops the run, not a quiet zero)
+        live = own & (not apart) & (r2 != 0.0)
+        keep = not (own & apart)  # history stays (not ours, or coincident)
         r = math.sqrt(r2)
         rinv = 1.0 / r
         enx = dx * rinv
@@ -415,13 +324,162 @@ def _store_lane(buf, k, p, pfn, pft, pslide):
     pslide[p] = buf[L_SLIDE * BATCH + k] != 0.0
 
 
+#: Wall contacts are computed in lanes too: entry e of the per-body wall list (body
+#: ``wall_body[e]``, wall ``wall_list[e]``) is lane ``e % BATCH`` of block ``e // BATCH`` of the
+#: wall store, which keeps the wall's geometry, the body's constants and the contact history.
+Q_PLANE, Q_PX, Q_PY, Q_PZ, Q_NX, Q_NY, Q_NZ, Q_R = range(8)  # plane (1) or cylinder (0), point, normal, radius
+Q_RAD, Q_MASS, Q_C0, Q_C1, Q_C2, Q_C3, Q_MU = 8, 9, 10, 11, 12, 13, 14
+Q_XI0, Q_XI1, Q_XI2, Q_DELTA = 15, 16, 17, 18
+WALL_FIELDS = 19
+# fields of the lane buffer for wall contacts: the body's position, velocity and spin, then the
+# results: normal force, force on the body, en x Ft, lever arm, distance from the wall,
+# tangential force, sliding, whether the lane adds anything
+M_X, M_Y, M_Z, M_VX, M_VY, M_VZ, M_WX, M_WY, M_WZ, M_FNX, M_FNY, M_FNZ = range(12)
+M_GX, M_GY, M_GZ, M_TX, M_TY, M_TZ, M_CR, M_DIST, M_FTX, M_FTY, M_FTZ, M_SLIDE, M_ADDS = range(12, 25)
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _wall_lane_forces(blk, buf, k0, k1, friction, shear_update, dt):
+    """Contact forces of wall lanes ``k0:k1`` (block ``blk``, inputs and results in ``buf``).
+
+    Both wall shapes are evaluated and one is selected, so the loop compiles to SIMD code. A
+    body apart from its wall gets zero results and history; a body through its wall (distance
+    <= 0) leaves the history as it is (the caller reports it).
+    """
+    for k in range(k0, k1):
+        x0 = buf[M_X * BATCH + k]
+        x1 = buf[M_Y * BATCH + k]
+        x2 = buf[M_Z * BATCH + k]
+        plane = blk[Q_PLANE * BATCH + k] != 0.0
+        px = blk[Q_PX * BATCH + k]
+        py = blk[Q_PY * BATCH + k]
+        pz = blk[Q_PZ * BATCH + k]
+        nx = blk[Q_NX * BATCH + k]
+        ny = blk[Q_NY * BATCH + k]
+        nz = blk[Q_NZ * BATCH + k]
+        wall_r = blk[Q_R * BATCH + k]
+        rad = blk[Q_RAD * BATCH + k]
+        dist_plane = (x0 - px) * nx + (x1 - py) * ny + (x2 - pz) * nz
+        rx = x0 - px
+        ry = x1 - py
+        rho2 = rx * rx + ry * ry
+        inner = wall_r - rad
+        inside = (inner > 0.0) & (rho2 < inner * inner)  # clearly inside the cylinder
+        rho = math.sqrt(rho2)
+        dist_cyl = rad if inside else wall_r - rho
+        off_axis = rho > 0.0
+        cx = -rx / rho if off_axis else 0.0
+        cy = -ry / rho if off_axis else 0.0
+        enx = nx if plane else cx
+        eny = ny if plane else cy
+        enz = nz if plane else 0.0
+        dist = dist_plane if plane else dist_cyl
+        apart = dist >= rad
+        live = (not apart) & (not (dist <= 0.0))  # a NaN distance gives NaN forces (the run stops)
+        delta = rad - dist
+        cr = rad - 0.5 * delta
+        xi0_in = blk[Q_XI0 * BATCH + k]
+        xi1_in = blk[Q_XI1 * BATCH + k]
+        xi2_in = blk[Q_XI2 * BATCH + k]
+        fn, ft1, ft2, ft3, sl, xi0, xi1, xi2 = _contact(
+            enx, eny, enz, delta, buf[M_VX * BATCH + k], buf[M_VY * BATCH + k], buf[M_VZ * BATCH + k],
+            cr * buf[M_WX * BATCH + k], cr * buf[M_WY * BATCH + k], cr * buf[M_WZ * BATCH + k],
+            rad, blk[Q_MASS * BATCH + k], blk[Q_C0 * BATCH + k], blk[Q_C1 * BATCH + k],
+            blk[Q_C2 * BATCH + k], blk[Q_C3 * BATCH + k], blk[Q_MU * BATCH + k], friction, shear_update, dt,
+            xi0_in, xi1_in, xi2_in)
+        blk[Q_XI0 * BATCH + k] = xi0 if live else (0.0 if apart else xi0_in)
+        blk[Q_XI1 * BATCH + k] = xi1 if live else (0.0 if apart else xi1_in)
+        blk[Q_XI2 * BATCH + k] = xi2 if live else (0.0 if apart else xi2_in)
+        delta_in = blk[Q_DELTA * BATCH + k]
+        blk[Q_DELTA * BATCH + k] = delta if live else (0.0 if apart else delta_in)
+        fnx = fn * enx
+        fny = fn * eny
+        fnz = fn * enz
+        buf[M_FNX * BATCH + k] = fnx if live else 0.0
+        buf[M_FNY * BATCH + k] = fny if live else 0.0
+        buf[M_FNZ * BATCH + k] = fnz if live else 0.0
+        buf[M_GX * BATCH + k] = fnx + ft1 if live else 0.0
+        buf[M_GY * BATCH + k] = fny + ft2 if live else 0.0
+        buf[M_GZ * BATCH + k] = fnz + ft3 if live else 0.0
+        buf[M_TX * BATCH + k] = eny * ft3 - enz * ft2 if live else 0.0
+        buf[M_TY * BATCH + k] = enz * ft1 - enx * ft3 if live else 0.0
+        buf[M_TZ * BATCH + k] = enx * ft2 - eny * ft1 if live else 0.0
+        buf[M_FTX * BATCH + k] = ft1 if live else 0.0
+        buf[M_FTY * BATCH + k] = ft2 if live else 0.0
+        buf[M_FTZ * BATCH + k] = ft3 if live else 0.0
+        buf[M_SLIDE * BATCH + k] = 1.0 if (live & sl) else 0.0
+        buf[M_CR * BATCH + k] = cr
+        buf[M_DIST * BATCH + k] = dist
+        buf[M_ADDS * BATCH + k] = 0.0 if apart else 1.0
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _walls_of_chunk(b0, b1, x, v, w, wstore, wall_off, wall_list, wall_body, wfn, wft, wslide, buf,
+                    friction, shear_update, dt, max_overlap, store, f, tq, err, errval):
+    """Add the wall contacts of bodies ``b0:b1`` (after all their pairs), body by body and each
+    body's walls in wall order."""
+    e = np.uint64(wall_off[b0])
+    e_end = np.uint64(wall_off[b1])
+    while e < e_end:
+        base = e & ~np.uint64(_LANE_MASK)
+        blk = wstore[e >> np.uint64(_LANE_SHIFT)]
+        k0 = e - base
+        k1 = min(np.uint64(BATCH), e_end - base)
+        for k in range(k0, k1):
+            b = np.uint64(wall_body[base + k])
+            buf[M_X * BATCH + k] = x[b, 0]
+            buf[M_Y * BATCH + k] = x[b, 1]
+            buf[M_Z * BATCH + k] = x[b, 2]
+            buf[M_VX * BATCH + k] = v[b, 0]
+            buf[M_VY * BATCH + k] = v[b, 1]
+            buf[M_VZ * BATCH + k] = v[b, 2]
+            buf[M_WX * BATCH + k] = w[b, 0]
+            buf[M_WY * BATCH + k] = w[b, 1]
+            buf[M_WZ * BATCH + k] = w[b, 2]
+        _wall_lane_forces(blk, buf, k0, k1, friction, shear_update, dt)
+        for k in range(k0, k1):
+            if buf[M_ADDS * BATCH + k] == 0.0:
+                continue
+            b = np.uint64(wall_body[base + k])
+            dist = buf[M_DIST * BATCH + k]
+            if dist <= 0.0:
+                err[b] = ERR_THROUGH_WALL
+                errval[b] = dist
+                continue
+            delta = blk[Q_DELTA * BATCH + k]
+            rad = blk[Q_RAD * BATCH + k]
+            if delta > max_overlap * rad and err[b] == ERR_NONE:
+                err[b] = ERR_OVERLAP
+                errval[b] = delta / rad
+            cr = buf[M_CR * BATCH + k]
+            f[b, 0] += buf[M_GX * BATCH + k]
+            f[b, 1] += buf[M_GY * BATCH + k]
+            f[b, 2] += buf[M_GZ * BATCH + k]
+            tq[b, 0] += -cr * buf[M_TX * BATCH + k]
+            tq[b, 1] += -cr * buf[M_TY * BATCH + k]
+            tq[b, 2] += -cr * buf[M_TZ * BATCH + k]
+        if store:
+            for k in range(k0, k1):
+                if buf[M_ADDS * BATCH + k] != 0.0 and buf[M_DIST * BATCH + k] <= 0.0:
+                    continue  # through the wall: left as it was (the run stops)
+                b = np.uint64(wall_body[base + k])
+                wi = np.uint64(wall_list[base + k])
+                wfn[b, wi, 0] = buf[M_FNX * BATCH + k]
+                wfn[b, wi, 1] = buf[M_FNY * BATCH + k]
+                wfn[b, wi, 2] = buf[M_FNZ * BATCH + k]
+                wft[b, wi, 0] = buf[M_FTX * BATCH + k]
+                wft[b, wi, 1] = buf[M_FTY * BATCH + k]
+                wft[b, wi, 2] = buf[M_FTZ * BATCH + k]
+                wslide[b, wi] = buf[M_SLIDE * BATCH + k] != 0.0
+        e = base + k1
+
+
 @njit(cache=True, parallel=True, error_model="numpy", fastmath={"contract"})
-def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time, dt,
+def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
                    pi, pj, pstore, pfn, pft, pslide, pg,
                    chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
-                   wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list,
-                   wxi, wfn, wft, wdelta, wslide,
-                   coef, mu, friction, shear_update, max_overlap, store, f, tq, err, errval):
+                   wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
+                   friction, shear_update, max_overlap, store, f, tq, err, errval):
     """Forces and torques on every body.
 
     The bodies are split into contiguous chunks, one per thread (see :func:`partition`). A chunk
@@ -523,10 +581,8 @@ def compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time
                     if np.uint64(pj[p]) < b1:
                         _store_lane(buf, k, p, pfn, pft, pslide)
             q = base + k1
-        for k in range(b0, b1):
-            _walls_of_body(k, x, v, w, rad, mass, mat, wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off,
-                           wall_list, wxi, wfn, wft, wdelta, wslide, coef, mu, friction, shear_update, dt,
-                           max_overlap, store, f, tq, err, errval)
+        _walls_of_chunk(b0, b1, x, v, w, wstore, wall_off, wall_list, wall_body, wfn, wft, wslide, buf,
+                        friction, shear_update, dt, max_overlap, store, f, tq, err, errval)
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
@@ -549,12 +605,12 @@ def _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath={"contract"})
 def run_chunk(nsteps, step0, dt, skin_half_sq,
-              x, v, w, f, tq, x_ref, rad, mass, inv_mass, inv_inertia, mat,
+              x, v, w, f, tq, x_ref, mass, inv_mass, inv_inertia,
               ext0, extrate, ext_t0, gravity,
               pi, pj, pstore, pfn, pft, pslide, pg,
               chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
-              wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list, wxi, wfn, wft, wdelta, wslide,
-              coef, mu, friction, max_overlap, err, errval):
+              wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
+              friction, max_overlap, err, errval):
     """Take up to ``nsteps`` velocity-Verlet steps.
 
     Returns ``(steps_taken, status)``: ``STATUS_DONE``, ``STATUS_REBUILD`` (the next drift would
@@ -577,12 +633,11 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
                 w[k, c] += hdt * tq[k, c] * inv_inertia[k]
                 x[k, c] += dt * v[k, c]
         time = (step0 + s + 1) * dt
-        compute_forces(x, v, w, rad, mass, mat, ext0, extrate, ext_t0, gravity, time, dt,
+        compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
                        pi, pj, pstore, pfn, pft, pslide, pg,
                        chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
-                       wall_type, wall_p, wall_n, wall_r, wall_mat, wall_off, wall_list,
-                       wxi, wfn, wft, wdelta, wslide,
-                       coef, mu, friction, nsteps > 0, max_overlap, s == nsteps - 1, f, tq, err, errval)
+                       wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
+                       friction, nsteps > 0, max_overlap, s == nsteps - 1, f, tq, err, errval)
         for k in prange(n):
             _flag_nonfinite(k, f, err, errval)
             for c in range(3):
@@ -760,6 +815,41 @@ def unpack_history(pstore, npairs):
     for c in range(3):
         xi[:, c] = view[:, P_XI0 + c, :].ravel()[:npairs]
     return xi, view[:, P_DELTA, :].ravel()[:npairs].copy()
+
+
+def pack_walls(wall_off, wall_list, rad, mass, mat, wall_type, wall_p, wall_n, wall_r, wall_mat, coef, mu,
+               wxi, wdelta):
+    """The wall store of :func:`compute_forces` for the wall list ``wall_off``/``wall_list``
+    (see :func:`build_wall_list`), and the body of each entry."""
+    body = np.repeat(np.arange(rad.shape[0]), np.diff(wall_off)).astype(np.int64)
+    wall = wall_list
+    nent = body.shape[0]
+    nblocks = max(1, -(-nent // BATCH))
+    fields = np.zeros((WALL_FIELDS, nblocks * BATCH))
+    fields[Q_PLANE, :nent] = wall_type[wall] == WALL_PLANE
+    fields[Q_PX:Q_PZ + 1, :nent] = wall_p[wall].T
+    fields[Q_NX:Q_NZ + 1, :nent] = wall_n[wall].T
+    fields[Q_R, :nent] = wall_r[wall]
+    fields[Q_RAD, :nent] = rad[body]
+    fields[Q_MASS, :nent] = mass[body]
+    fields[Q_C0:Q_C3 + 1, :nent] = coef[mat[body], wall_mat[wall]].T
+    fields[Q_MU, :nent] = mu[mat[body], wall_mat[wall]]
+    fields[Q_XI0:Q_XI2 + 1, :nent] = wxi[body, wall].T
+    fields[Q_DELTA, :nent] = wdelta[body, wall]
+    store = np.ascontiguousarray(fields.reshape(WALL_FIELDS, nblocks, BATCH).transpose(1, 0, 2)
+                                 .reshape(nblocks, WALL_FIELDS * BATCH))
+    return store, body
+
+
+def unpack_wall_history(wstore, wall_body, wall_list, wxi, wdelta):
+    """Put the wall store's history back into ``wxi`` (n, walls, 3) and ``wdelta`` (n, walls)."""
+    nent = wall_body.shape[0]
+    view = wstore.reshape(wstore.shape[0], WALL_FIELDS, BATCH)
+    wxi[:] = 0.0
+    wdelta[:] = 0.0
+    for c in range(3):
+        wxi[wall_body, wall_list, c] = view[:, Q_XI0 + c, :].ravel()[:nent]
+    wdelta[wall_body, wall_list] = view[:, Q_DELTA, :].ravel()[:nent]
 
 
 @njit(cache=True, error_model="numpy")

@@ -179,6 +179,9 @@ class NumbaSimulator(Simulator):
         self.wall_off, self.wall_list = K.build_wall_list(self.x_ref, self.rad, self._wall_type, self._wall_p,
                                                           self._wall_n, self._wall_r, self.wdelta,
                                                           float(self._skin))
+        self.wstore, self.wall_body = K.pack_walls(self.wall_off, self.wall_list, self.rad, self.mass, self.mat,
+                                                   self._wall_type, self._wall_p, self._wall_n, self._wall_r,
+                                                   self._wall_mat, self._coef, self._mu, self.wxi, self.wdelta)
 
     def _split_between_threads(self, nchunks: int) -> None:
         """Split bodies and pairs into ``nchunks`` chunks (one per thread; see kernels.partition)."""
@@ -186,20 +189,23 @@ class NumbaSimulator(Simulator):
         K.mark_own_pairs(self.pstore, self._chunks[2])
 
     def _pull_history(self) -> None:
-        """Copy the shear history and overlaps out of the kernels' pair store (after they ran)."""
+        """Copy the shear history and overlaps out of the kernels' pair and wall stores (after
+        they ran); wall contacts that ended since the last stored step read zero."""
         self.pxi, self.pdelta = K.unpack_history(self.pstore, self.pi.shape[0])
+        K.unpack_wall_history(self.wstore, self.wall_body, self.wall_list, self.wxi, self.wdelta)
+        ended = self.wdelta == 0.0
+        self.wfn[ended] = 0.0
+        self.wft[ended] = 0.0
+        self.wslide[ended] = False
 
     def _forces(self, shear_update: bool) -> None:
         """Recompute forces at the current state (after creation or a change of bodies)."""
         self._set_threads()
-        K.compute_forces(self.x, self.v, self.w, self.rad, self.mass, self.mat, self.ext0, self.extrate,
-                         self.ext_t0, self._gravity, self.time, self.options.dt,
-                         self.pi, self.pj, self.pstore, self.pfn, self.pft, self.pslide, self.pg,
-                         *self._chunks,
-                         self._wall_type, self._wall_p, self._wall_n, self._wall_r, self._wall_mat,
-                         self.wall_off, self.wall_list, self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
-                         self._coef, self._mu, self._friction, shear_update,
-                         self.options.max_overlap_fraction, True,
+        K.compute_forces(self.x, self.v, self.w, self.mass, self.ext0, self.extrate, self.ext_t0, self._gravity,
+                         self.time, self.options.dt,
+                         self.pi, self.pj, self.pstore, self.pfn, self.pft, self.pslide, self.pg, *self._chunks,
+                         self.wstore, self.wall_off, self.wall_list, self.wall_body, self.wfn, self.wft, self.wslide,
+                         self._friction, shear_update, self.options.max_overlap_fraction, True,
                          self.f, self.tq, self.err, self.errval)
         self._pull_history()
         bad = ~np.isfinite(self.f).all(axis=1) & (self.err == K.ERR_NONE)
@@ -248,14 +254,11 @@ class NumbaSimulator(Simulator):
             before = self.save_state()
             taken, status = K.run_chunk(
                 chunk, self._step, self.options.dt, half_sq,
-                self.x, self.v, self.w, self.f, self.tq, self.x_ref, self.rad, self.mass, self.inv_mass,
-                self.inv_inertia, self.mat, self.ext0, self.extrate, self.ext_t0, self._gravity,
-                self.pi, self.pj, self.pstore, self.pfn, self.pft, self.pslide, self.pg,
-                *self._chunks,
-                self._wall_type, self._wall_p, self._wall_n, self._wall_r, self._wall_mat,
-                self.wall_off, self.wall_list, self.wxi, self.wfn, self.wft, self.wdelta, self.wslide,
-                self._coef, self._mu, self._friction,
-                self.options.max_overlap_fraction, self.err, self.errval)
+                self.x, self.v, self.w, self.f, self.tq, self.x_ref, self.mass, self.inv_mass, self.inv_inertia,
+                self.ext0, self.extrate, self.ext_t0, self._gravity,
+                self.pi, self.pj, self.pstore, self.pfn, self.pft, self.pslide, self.pg, *self._chunks,
+                self.wstore, self.wall_off, self.wall_list, self.wall_body, self.wfn, self.wft, self.wslide,
+                self._friction, self.options.max_overlap_fraction, self.err, self.errval)
             self._pull_history()
             self._step += int(taken)
             remaining -= int(taken)
