@@ -222,6 +222,14 @@ _LANE_SHIFT = 6  # log2(BATCH)
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _block_span(q, q_end):
+    """For a walk over entries ``q:q_end`` of a store: the first entry of the block holding q,
+    that block's row, and the lanes ``k0:k1`` of it the walk covers."""
+    base = q & ~np.uint64(_LANE_MASK)
+    return base, q >> np.uint64(_LANE_SHIFT), q - base, min(np.uint64(BATCH), q_end - base)
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _gather_lane(buf, k, i, j, x, v, w):
     """Inputs of the pair (i, j) in lane k: centre offset, relative velocity, both spins."""
     buf[L_DX * BATCH + k] = x[i, 0] - x[j, 0]
@@ -421,10 +429,8 @@ def _walls_of_chunk(b0, b1, x, v, w, wstore, wall_off, wall_list, wall_body, wfn
     e = np.uint64(wall_off[b0])
     e_end = np.uint64(wall_off[b1])
     while e < e_end:
-        base = e & ~np.uint64(_LANE_MASK)
-        blk = wstore[e >> np.uint64(_LANE_SHIFT)]
-        k0 = e - base
-        k1 = min(np.uint64(BATCH), e_end - base)
+        base, row, k0, k1 = _block_span(e, e_end)
+        blk = wstore[row]
         for k in range(k0, k1):
             b = np.uint64(wall_body[base + k])
             buf[M_X * BATCH + k] = x[b, 0]
@@ -537,10 +543,8 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
         q_end = np.uint64(chunk_pair[t + 1])
         while q < q_end:
             # the chunk's pairs in block q // BATCH
-            base = q & ~np.uint64(_LANE_MASK)
-            blk = pstore[q >> np.uint64(_LANE_SHIFT)]
-            k0 = q - base
-            k1 = min(np.uint64(BATCH), q_end - base)
+            base, row, k0, k1 = _block_span(q, q_end)
+            blk = pstore[row]
             for k in range(k0, k1):
                 p = base + k
                 _gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
