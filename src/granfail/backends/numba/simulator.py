@@ -169,9 +169,10 @@ class NumbaSimulator(Simulator):
 
     def _derive_neighbour_data(self) -> None:
         """What follows from the pair list, the bodies at the last build and the thread count, so
-        states do not store it: the constants of each listed pair, the split of bodies and pairs
-        between threads, the scratch rows of crossing pairs, and the walls each body can reach
-        before the next rebuild."""
+        states do not store it: the kernels' pair store (each listed pair's constants, with the
+        history packed in), the split of bodies and pairs between threads, the scratch rows of
+        crossing pairs, the walls each body can reach before the next rebuild and their wall
+        store."""
         pk = K.pair_constants(self.pi, self.pj, self.rad, self.mass, self.mat, self._coef, self._mu)
         self.pstore = K.pack_pairs(pk, self.pxi, self.pdelta)
         self.pg = np.zeros((self.pi.shape[0], K.PG_WIDTH))
