@@ -66,8 +66,6 @@ def test_same_seed_same_run_and_thread_count_does_not_matter():
 def test_any_number_of_chunks_gives_the_one_thread_result():
     # Machines with more cores split the bodies into more chunks (more crossing pairs); force the
     # splits of 3 and 5 chunks here and compare with one chunk, to the last bit.
-    from granfail.backends.numba import kernels as K
-
     finals = []
     for chunks in (1, 3, 5):
         sim = make("numba", small_column(n_side=4, layers=3, seed=5), dt=soft_dt(), threads=1)

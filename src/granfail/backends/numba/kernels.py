@@ -782,13 +782,30 @@ def pair_constants(pi, pj, rad, mass, mat, coef, mu):
     return pk
 
 
+def _blank_fields(nfields, nentries):
+    """Field-by-entry array for a store of ``nentries`` (padded to whole blocks, at least one)."""
+    return np.zeros((nfields, max(1, -(-nentries // BATCH)) * BATCH))
+
+
+def _store_of(fields):
+    """The store (one row per block, field by field within it) of a field-by-entry array."""
+    nfields, padded = fields.shape
+    nblocks = padded // BATCH
+    return np.ascontiguousarray(fields.reshape(nfields, nblocks, BATCH).transpose(1, 0, 2)
+                                .reshape(nblocks, nfields * BATCH))
+
+
+def _store_field(store, nfields, field, nentries):
+    """Field ``field`` of the first ``nentries`` entries of a store, as a view where possible."""
+    return store.reshape(store.shape[0], nfields, BATCH)[:, field, :].ravel()[:nentries]
+
+
 def pack_pairs(pk, pxi, pdelta):
     """The pair store of :func:`compute_forces`: per block of ``BATCH`` pairs, the constants
     ``pk`` (see :func:`pair_constants`), the history ``pxi`` and the overlaps ``pdelta``, field
     by field (every pair marked as computed in its chunk's walk)."""
     npairs = pk.shape[0]
-    nblocks = max(1, -(-npairs // BATCH))
-    fields = np.zeros((PAIR_FIELDS, nblocks * BATCH))
+    fields = _blank_fields(PAIR_FIELDS, npairs)
     for field, column in ((P_RADSUM, 7), (P_REFF, 0), (P_MEFF, 1), (P_C0, 2), (P_C1, 3), (P_C2, 4),
                           (P_C3, 5), (P_MU, 6), (P_RI, 8), (P_RJ, 9)):
         fields[field, :npairs] = pk[:, column]
@@ -796,29 +813,22 @@ def pack_pairs(pk, pxi, pdelta):
     fields[P_OWN, :npairs] = 1.0
     fields[P_XI0:P_XI2 + 1, :npairs] = pxi.T
     fields[P_DELTA, :npairs] = pdelta
-    return np.ascontiguousarray(fields.reshape(PAIR_FIELDS, nblocks, BATCH).transpose(1, 0, 2)
-                                .reshape(nblocks, PAIR_FIELDS * BATCH))
-
-
-def _store_fields(pstore):
-    """View of the pair store as (block, field, lane)."""
-    return pstore.reshape(pstore.shape[0], PAIR_FIELDS, BATCH)
+    return _store_of(fields)
 
 
 def mark_own_pairs(pstore, cross):
     """Mark the pairs ``cross`` (computed ahead, see :func:`partition`) in the pair store."""
-    view = _store_fields(pstore)
+    view = pstore.reshape(pstore.shape[0], PAIR_FIELDS, BATCH)
     view[:, P_OWN, :] = 1.0
     view[cross // BATCH, P_OWN, cross % BATCH] = 0.0
 
 
 def unpack_history(pstore, npairs):
     """Shear history ``(npairs, 3)`` and overlaps ``(npairs,)`` from the pair store."""
-    view = _store_fields(pstore)
     xi = np.empty((npairs, 3))
     for c in range(3):
-        xi[:, c] = view[:, P_XI0 + c, :].ravel()[:npairs]
-    return xi, view[:, P_DELTA, :].ravel()[:npairs].copy()
+        xi[:, c] = _store_field(pstore, PAIR_FIELDS, P_XI0 + c, npairs)
+    return xi, _store_field(pstore, PAIR_FIELDS, P_DELTA, npairs).copy()
 
 
 def pack_walls(wall_off, wall_list, rad, mass, mat, wall_type, wall_p, wall_n, wall_r, wall_mat, coef, mu,
@@ -828,8 +838,7 @@ def pack_walls(wall_off, wall_list, rad, mass, mat, wall_type, wall_p, wall_n, w
     body = np.repeat(np.arange(rad.shape[0]), np.diff(wall_off)).astype(np.int64)
     wall = wall_list
     nent = body.shape[0]
-    nblocks = max(1, -(-nent // BATCH))
-    fields = np.zeros((WALL_FIELDS, nblocks * BATCH))
+    fields = _blank_fields(WALL_FIELDS, nent)
     fields[Q_PLANE, :nent] = wall_type[wall] == WALL_PLANE
     fields[Q_PX:Q_PZ + 1, :nent] = wall_p[wall].T
     fields[Q_NX:Q_NZ + 1, :nent] = wall_n[wall].T
@@ -840,20 +849,17 @@ def pack_walls(wall_off, wall_list, rad, mass, mat, wall_type, wall_p, wall_n, w
     fields[Q_MU, :nent] = mu[mat[body], wall_mat[wall]]
     fields[Q_XI0:Q_XI2 + 1, :nent] = wxi[body, wall].T
     fields[Q_DELTA, :nent] = wdelta[body, wall]
-    store = np.ascontiguousarray(fields.reshape(WALL_FIELDS, nblocks, BATCH).transpose(1, 0, 2)
-                                 .reshape(nblocks, WALL_FIELDS * BATCH))
-    return store, body
+    return _store_of(fields), body
 
 
 def unpack_wall_history(wstore, wall_body, wall_list, wxi, wdelta):
     """Put the wall store's history back into ``wxi`` (n, walls, 3) and ``wdelta`` (n, walls)."""
     nent = wall_body.shape[0]
-    view = wstore.reshape(wstore.shape[0], WALL_FIELDS, BATCH)
     wxi[:] = 0.0
     wdelta[:] = 0.0
     for c in range(3):
-        wxi[wall_body, wall_list, c] = view[:, Q_XI0 + c, :].ravel()[:nent]
-    wdelta[wall_body, wall_list] = view[:, Q_DELTA, :].ravel()[:nent]
+        wxi[wall_body, wall_list, c] = _store_field(wstore, WALL_FIELDS, Q_XI0 + c, nent)
+    wdelta[wall_body, wall_list] = _store_field(wstore, WALL_FIELDS, Q_DELTA, nent)
 
 
 @njit(cache=True, error_model="numpy")
