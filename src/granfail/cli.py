@@ -1,4 +1,4 @@
-"""The ``granfail`` command line: run, resume, info, sweep, plot, analyse, config.
+"""The ``granfail`` command line: run, resume, fork, info, sweep, plot, analyse, config.
 
 Exit status: 0 on success, 2 for a bad command line or configuration (reported before any
 simulation starts), 1 when a run fails while simulating (e.g. a numerical blow-up).
@@ -40,6 +40,16 @@ def _parser() -> argparse.ArgumentParser:
     rs.add_argument("--backend")
     rs.add_argument("--checkpoint-every", type=float, metavar="SECONDS", help="wall seconds between checkpoints")
     rs.add_argument("--no-progress", action="store_true")
+
+    fk = sub.add_parser("fork", help="pull the relaxed packing of a run again with other pull, output or "
+                                     "time-step settings (the fill is not repeated)")
+    fk.add_argument("run_file", help="a run file that reached the pull")
+    fk.add_argument("-s", "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="a pull.*, output.* or simulation.dt/threads/chunk_steps/stability key, e.g. "
+                         "--set pull.rate=5 (repeatable)")
+    fk.add_argument("--out", required=True, help="output folder of the new run")
+    fk.add_argument("--no-progress", action="store_true")
+    fk.add_argument("--force", action="store_true", help="replace a run file already in the output folder")
 
     i = sub.add_parser("info", help="describe a run file")
     i.add_argument("run_file")
@@ -105,6 +115,26 @@ def _cmd_resume(args: argparse.Namespace) -> int:
     run = PulloutRun.resume(args.run_file, backend=args.backend, checkpoint_wall_s=args.checkpoint_every,
                             progress=False if args.no_progress else None)
     print(f"granfail: resuming {run.path} at t = {run.sim.time:.6g} s ({run.state['phase']})", file=sys.stderr)
+    _print_summary(run.run())
+    return EXIT_OK
+
+
+def _cmd_fork(args: argparse.Namespace) -> int:
+    from .config import parse_override
+    from .protocol import PulloutRun
+    from .protocol.driver import RUN_FILE, check_fork_keys
+
+    overrides = dict(parse_override(o) for o in args.overrides)
+    check_fork_keys(overrides)
+    src, out = Path(args.run_file).resolve(), Path(args.out) / RUN_FILE
+    if not Path(args.run_file).is_file():
+        raise ConfigError(f"run file {args.run_file!r} does not exist")
+    if out.resolve() == src:
+        raise ConfigError(f"--out {args.out!r} holds the source run file; choose another folder")
+    if out.exists() and not args.force:
+        raise ConfigError(f"{str(out)!r} already exists: choose another output folder, or replace it (--force)")
+    run = PulloutRun.fork(args.run_file, args.out, overrides, progress=False if args.no_progress else None)
+    print(f"granfail: fork of {args.run_file} -> {run.path}", file=sys.stderr)
     _print_summary(run.run())
     return EXIT_OK
 
@@ -221,7 +251,7 @@ def _cmd_config(args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``granfail`` console script; returns the exit status."""
     args = _parser().parse_args(argv)
-    commands = {"run": _cmd_run, "resume": _cmd_resume, "info": _cmd_info, "sweep": _cmd_sweep,
+    commands = {"run": _cmd_run, "resume": _cmd_resume, "fork": _cmd_fork, "info": _cmd_info, "sweep": _cmd_sweep,
                 "plot": _cmd_plot, "analyse": _cmd_analyse, "config": _cmd_config}
     try:
         return commands[args.command](args)

@@ -75,6 +75,9 @@ SCHEMA: dict[str, dict[str, Key] | Key] = {
         "insert_speed": Key(0.5, _F, low=0, help="initial downward speed of poured beads (m/s)"),
         "batch_interval": Key(0.005, _F, low=0, low_open=True, help="time between insertions (s)"),
         "max_time": Key(20.0, _F, low=0, low_open=True, help="give up pouring after this time (s)"),
+        "hold_intruder": Key(0.0, _F, low=0, high=100,
+                             help="press the intruder onto the floor with this many times its weight during the "
+                                  "fill, settle and relax (released when the pull starts; 0 = free)"),
     },
     "relax": {
         "ke_threshold": Key(1e-6, _F, low=0, low_open=True,

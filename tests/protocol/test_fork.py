@@ -31,10 +31,37 @@ def test_fork_at_another_rate_keeps_the_packing(small_run, tmp_path):
     assert np.array_equal(rf.snapshot(0).positions, RunFile(path).snapshot(0).positions)
 
 
-def test_fork_refuses_packing_keys(small_run, tmp_path):
+@pytest.mark.parametrize("key, value", [("scene.fill_height", 2.0), ("fill.hold_intruder", 1.0), ("seed", 3),
+                                        ("relax.ke_threshold", 1e-4), ("simulation.skin", 0.5)])
+def test_fork_refuses_packing_keys(small_run, tmp_path, key, value):
     _, path, _ = small_run
-    with pytest.raises(ConfigError, match="a fork can only change pull.*, output.* keys"):
-        protocol.fork(path, tmp_path / "x", {"scene.fill_height": 2.0})
+    with pytest.raises(ConfigError, match=f"a fork cannot change {key!r}.*pull.*, output.*simulation.dt"):
+        protocol.fork(path, tmp_path / "x", {key: value})
+    assert not (tmp_path / "x").exists()
+
+
+def test_fork_names_an_unknown_key(small_run, tmp_path):
+    _, path, _ = small_run
+    with pytest.raises(ConfigError, match="unknown config key 'pull.rat'"):
+        protocol.fork(path, tmp_path / "x", {"pull.rat": 2.0})
+
+
+def test_fork_with_another_time_step_pulls_the_same_packing(small_run, tmp_path):
+    # The pull integrated with half the step: same packing, same ramp from the same instant (to
+    # within half a step), twice the steps; the failure force moves by integration error only.
+    summary, path, cfg = small_run
+    dt = cfg["simulation"]["dt"]
+    fine = protocol.fork(path, tmp_path / "fine", {"simulation.dt": dt / 2}, progress=False)
+    assert fine["dt"] == dt / 2 and fine["status"] == "escaped"
+    assert fine["packing_fraction"] == summary["packing_fraction"]
+    rf_src, rf = RunFile(path), RunFile(tmp_path / "fine" / protocol.RUN_FILE)
+    t0_src, t0 = rf_src.events["pull_start"]["time"], rf.events["pull_start"]["time"]
+    assert abs(t0 - t0_src) <= dt / 4 and rf.events["pull_start"]["step"] == 2 * rf_src.events["pull_start"]["step"]
+    assert np.array_equal(rf.snapshot(0).positions, rf_src.snapshot(0).positions)
+    pull = rf.series["phase"] == protocol.PHASES.index("pull")
+    assert rf.series["F_p"][pull][0] == pytest.approx(cfg["pull"]["rate"] * (rf.series["time"][pull][0] - t0))
+    # the failure force is a property of the packing, not of the step (this column: within 10 %)
+    assert fine["F_pf_escape"] == pytest.approx(summary["F_pf_escape"], rel=0.1)
 
 
 def test_pull_progress_shows_an_eta_bound_then_the_way_out(small_run, tmp_path, capsys):
@@ -48,3 +75,60 @@ def test_pull_progress_shows_an_eta_bound_then_the_way_out(small_run, tmp_path, 
     out = [line for line in err.replace("\r", "\n").splitlines() if line.lstrip().startswith("escape:")]
     assert pull and all("ETA<=" in line and "/500 F0" in line for line in pull), pull[-1:]
     assert out and "D_i rise" in out[-1] and "ETA " in out[-1], out[-1:]
+
+
+def test_progress_without_a_terminal_is_plain_lines(small_run, tmp_path, capsys, monkeypatch):
+    # stderr is not a terminal here (captured): no bar, but a plain line at the interval and one
+    # when each phase ends, naming the phase, the pull force in F_0, the rise, steps/s and an ETA.
+    monkeypatch.setenv("GRANFAIL_PROGRESS_INTERVAL", "1e-9")
+    _, path, _ = small_run
+    protocol.fork(path, tmp_path / "lines", {}, progress=None)
+    err = capsys.readouterr().err
+    assert "\r" not in err and "%|" not in err
+    lines = err.splitlines()
+    pull = [line for line in lines if line.startswith("granfail: pull: ")]
+    assert len(pull) > 3, lines[:5]
+    assert all("F0" in line and "rise_Di" in line and "steps/s" in line and "ETA<=" in line for line in pull)
+    assert any(line.startswith("granfail: pull done: ") for line in lines)
+    assert any(line.startswith("granfail: escape: ") and "D_i rise" in line and "ETA " in line for line in lines)
+
+
+
+def test_fork_from_the_command_line(small_run, tmp_path, capsys):
+    from granfail.cli import main
+
+    summary, path, _ = small_run
+    out = tmp_path / "cli"
+    assert main(["fork", str(path), "--set", "pull.rate=10", "--out", str(out), "--no-progress"]) == 0
+    text = capsys.readouterr()
+    forked = RunFile(out / protocol.RUN_FILE)
+    assert forked.summary["pull_rate_N_per_s"] == 10.0 and forked.events["forked_from"] == str(path)
+    assert forked.summary["packing_fraction"] == summary["packing_fraction"]
+    assert f"escape {forked.summary['F_pf_escape']:.4g} F_0" in text.out
+    # the same folder again is refused (a finished fork is not replaced silently); --force replaces it
+    assert main(["fork", str(path), "--set", "pull.rate=10", "--out", str(out)]) == 2
+    assert "already exists" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--set", "scene.youngs_scale=0.5"], "a fork cannot change 'scene.youngs_scale'"),
+    (["--set", "fill.mass_flow_rate=2"], "a fork cannot change 'fill.mass_flow_rate'"),
+    (["--set", "pull.rate=-1"], "pull.rate = -1 must be > 0"),
+    (["--set", "pull.rate"], "must look like section.key=value"),
+])
+def test_fork_command_line_refuses_before_any_work(small_run, tmp_path, capsys, argv, message):
+    from granfail.cli import main
+
+    _, path, _ = small_run
+    out = tmp_path / "bad"
+    assert main(["fork", str(path), *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("granfail: error: ") and message in err
+    assert not out.exists()
+
+
+def test_fork_command_line_refuses_a_missing_or_unpulled_source(tmp_path, capsys):
+    from granfail.cli import main
+
+    assert main(["fork", str(tmp_path / "nope.h5"), "--out", str(tmp_path / "o")]) == 2
+    assert "does not exist" in capsys.readouterr().err

@@ -12,6 +12,8 @@ from granfail import protocol, scenes
 from granfail.measures import stress_state
 from granfail.runfile import RunFile
 
+from tests.protocol.conftest import needs_numba, small_config
+
 
 def test_bed_height_and_bead_count(small_run):
     summary, path, cfg = small_run
@@ -144,3 +146,26 @@ def test_maps_and_summary_file(small_run):
     assert on_disk["F_pf_escape"] == summary["F_pf_escape"] and on_disk["backend"] == "numba"
     assert on_disk["options"]["dt"] == cfg["simulation"]["dt"]
     assert rf.finished and rf.summary["steps"] == summary["steps"]
+
+
+@needs_numba
+def test_intruder_held_on_the_floor_until_the_pull(tmp_path):
+    # fill.hold_intruder presses the intruder down with k times its weight while the bed is made;
+    # the pull's ramp replaces that force, and the force balance at rest counts it.
+    cfg = small_config(**{"fill.hold_intruder": 2.0, "output.snapshot_every_steps": 0})
+    summary = protocol.run(cfg, tmp_path, progress=False)
+    rf = RunFile(tmp_path / protocol.RUN_FILE)
+    relaxed = rf.snapshot(0)
+    ii = relaxed.index_of("intruder")
+    weight = rf.geometry["intruder_mass"] * float(np.linalg.norm(relaxed.gravity))
+    assert relaxed.external_forces[ii, 2] == pytest.approx(-2.0 * weight)
+    s = summary["stress_state_N"]
+    assert s["external_load"] == pytest.approx(2.0 * weight)
+    assert abs(s["balance_error"]) < 0.01
+    # held and at rest: the floor carries the hold, the intruder's weight and the beads on it
+    assert s["intruder_floor_load"] == pytest.approx(3.0 * weight + s["beads_on_intruder"], rel=0.02)
+    first_pull = next(k for k, i in enumerate(rf.snapshot_info()) if i["phase"] == "pull")
+    snap = rf.snapshot(first_pull)
+    t0 = rf.events["pull_start"]["time"]
+    assert snap.external_forces[ii, 2] == pytest.approx(weight + cfg["pull"]["rate"] * (snap.time - t0))
+    assert summary["status"] == "escaped"

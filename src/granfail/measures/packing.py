@@ -109,7 +109,7 @@ def packing_report(snap: Snapshot, column_radius: float) -> PackingReport:
 
 
 def stress_state(snap: Snapshot, floor: str = "floor", side: str = "side",
-                 intruder: str = "intruder") -> dict[str, float]:
+                 intruder: str = "intruder", external_load: float = 0.0) -> dict[str, float]:
     """How the packing's weight is carried (N; vertical components, positive = downward load).
 
     Returns
@@ -134,5 +134,6 @@ def stress_state(snap: Snapshot, floor: str = "floor", side: str = "side",
     c = snap.contacts
     on_i = float(np.sum(c.total_force[c.i == ii, 2])) - float(np.sum(c.total_force[c.j == ii, 2]))
     return {"weight": weight, "floor_load": floor_load, "intruder_floor_load": intruder_floor,
-            "side_wall_load": side_load, "beads_on_intruder": -on_i,
-            "balance_error": (floor_load + side_load - weight) / weight if weight > 0 else float("nan")}
+            "side_wall_load": side_load, "beads_on_intruder": -on_i, "external_load": float(external_load),
+            "balance_error": ((floor_load + side_load - weight - external_load) / weight if weight > 0
+                              else float("nan"))}

@@ -48,6 +48,10 @@ FIELDS = SAMPLE_FIELDS + ("phase",)
 PULL_START = "pull_start"
 #: Config sections a fork may change: they act after the packing is made.
 FORK_SECTIONS = ("pull", "output")
+#: Single keys outside those sections a fork may change: how the pull is integrated, not what
+#: is pulled (the time step is measured against the packing's own, see docs/protocol.md).
+FORK_KEYS = ("simulation.dt", "simulation.threads", "simulation.chunk_steps", "simulation.stability",
+             "simulation.max_rayleigh_fraction")
 #: Test hook: kill the process (SIGKILL) right after this many checkpoints of one process.
 KILL_ENV = "GRANFAIL_KILL_AFTER_CHECKPOINT"
 
@@ -114,6 +118,11 @@ class PulloutRun:
         scene = plan.scene.with_bodies(bead_bodies(first, r_b, "glass", cfg["fill"]["insert_speed"]))
         # Creating the simulator with beads in it makes its stability check cover bead contacts.
         sim = Simulator.create(plan.backend, scene, plan.options)
+        if plan.hold_force > 0:
+            # Held on the floor while the bed is made, as an experiment holds it while filling:
+            # beads wedged under its lower half cannot ratchet it up. The pull's force replaces it.
+            sim.set_external_force(ExternalForce(body="intruder", constant=(0.0, 0.0, -plan.hold_force),
+                                                 rate=(0.0, 0.0, 0.0), start_time=0.0))
         state: dict[str, Any] = {"phase": "fill", "phase_start": 0.0, "time": sim.time, "step": sim.step_count,
                                  "n_inserted": len(first), "carry": carry - len(first), "rattler_since": None,
                                  "events": {"warnings": []}, "wall_s": 0.0, "next_snapshot_step": 0,
@@ -175,24 +184,37 @@ class PulloutRun:
         out_dir : path
             Folder of the new run.
         overrides : mapping of dotted key -> value
-            Only ``pull.*`` and ``output.*`` keys (the others would need a new packing).
+            ``pull.*`` and ``output.*`` keys and the integration keys of :data:`FORK_KEYS`
+            (``simulation.dt``: the pull is integrated with another time step; numba backend).
+            Any other key would need a new packing and is refused.
         """
-        bad = [k for k in overrides if k.partition(".")[0] not in FORK_SECTIONS]
-        if bad:
-            raise ConfigError(f"a fork can only change {', '.join(s + '.*' for s in FORK_SECTIONS)} keys "
-                              f"(the packing is reused); got {bad[0]!r}")
+        check_fork_keys(overrides)
         rf = RunFile(source)
+        if "pull_start" not in rf.events:
+            raise ConfigError(f"{str(source)!r} has not reached the pull: it holds no relaxed packing to fork")
         cfg = _config.merge(_config.validate(rf.config), _config.nest(dict(overrides)), "fork")
         _config.check_feasible(cfg)
         plan = make_plan(cfg, rf.backend)
         ckpt = RunFileWriter(source).read_checkpoint(PULL_START)
         scene = scene_from_checkpoint(ckpt)
         sim = Simulator.create(plan.backend, scene, plan.options)
-        sim.restore_state(ckpt["sim_state"])
+        sim_state = dict(ckpt["sim_state"])
+        new_dt = float(sim_state.get("dt", plan.dt)) != plan.dt
+        if new_dt:
+            if sim_state.get("backend") != "numba":
+                raise ConfigError(f"simulation.dt = {plan.dt!r}: a fork with another time step is supported on "
+                                  f"the numba backend only (this run: {rf.backend!r})")
+            # Same instant on the new step's clock (to within half a step); the ramp restarts there.
+            sim_state["step"] = int(round(int(sim_state["step"]) * float(sim_state["dt"]) / plan.dt))
+            sim_state["dt"] = plan.dt
+        sim.restore_state(sim_state)
         p = ckpt["protocol"]
         state = p["state"]
         ev = state["events"]
         ev["forked_from"] = str(source)
+        if new_dt:
+            ev["pull_start"] |= {"time": sim.time, "step": sim.step_count}
+            state["phase_start"], state["time"], state["step"] = sim.time, sim.time, sim.step_count
         writer = RunFileWriter(Path(out_dir) / RUN_FILE, cfg["output"]["compression"])
         writer.create(backend=plan.backend, config_toml=_config.to_toml(cfg), scene_toml=rf.attrs["scene_toml"],
                       options=plan.options.to_dict(), geometry=plan.geometry_dict(), fields=FIELDS)
@@ -205,7 +227,7 @@ class PulloutRun:
         run._snaps.append((snap, {"phase": "relaxed", "F_p": 0.0}))
         # The restored state carries the source's ramp; setting the same ramp again would change
         # its rounding, so it is replaced only when the rate differs.
-        run._start_pull(snap, apply_force=cfg["pull"]["rate"] != rf.config["pull"]["rate"])
+        run._start_pull(snap, apply_force=new_dt or cfg["pull"]["rate"] != rf.config["pull"]["rate"])
         run.checkpoint()
         return run
 
@@ -322,7 +344,7 @@ class PulloutRun:
         ii = snap.index_of("intruder")
         st["events"]["relax"] = {"time": snap.time, "status": status, **st["last_rest"]}
         st["events"]["packing"] = pack.to_dict()
-        st["events"]["stress_state"] = stress_state(snap)
+        st["events"]["stress_state"] = stress_state(snap, external_load=self.plan.hold_force)
         st["events"]["F0_N"] = scales.force
         st["events"]["pull_start"] = {"time": snap.time, "step": snap.step, "z0": float(snap.positions[ii, 2])}
         self._snaps.append((snap, {"phase": "relaxed", "F_p": 0.0}))
@@ -577,6 +599,16 @@ class PulloutRun:
             "warnings": ev.get("warnings", []),
             "run_file": str(self.path),
         }
+
+
+def check_fork_keys(overrides: Mapping[str, Any]) -> None:
+    """Refuse (ConfigError) a key a fork cannot change: it would need a new packing."""
+    for key in overrides:
+        _config.get(_config.defaults(), key)  # an unknown key is named as such
+        if key.partition(".")[0] not in FORK_SECTIONS and key not in FORK_KEYS:
+            raise ConfigError(f"a fork cannot change {key!r}: it reuses the source's packing, so only "
+                              f"{', '.join(s + '.*' for s in FORK_SECTIONS)} and {', '.join(FORK_KEYS)} may "
+                              "change (start a new run for the others)")
 
 
 def scene_to_checkpoint(scene: Scene) -> tuple[str, dict[str, Any]]:

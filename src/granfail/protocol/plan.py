@@ -49,6 +49,11 @@ class Plan:
         return float(np.linalg.norm(self.scene.gravity))
 
     @property
+    def hold_force(self) -> float:
+        """Downward force (N) holding the intruder on the floor until the pull (``fill.hold_intruder``)."""
+        return float(self.config["fill"]["hold_intruder"]) * self.intruder_mass * self.g
+
+    @property
     def ke_threshold_J(self) -> float:
         """Relaxation threshold on the mean kinetic energy per bead, in J."""
         return self.config["relax"]["ke_threshold"] * self.bead_mass * self.g * self.geometry.bead_diameter

@@ -1,0 +1,432 @@
+"""Full fidelity on the reference column, and what every cheaper setting costs against it.
+
+The case that matters is the study's reference column (``D_c = 1.49 D_i``, ``H = 4.18 D_i``, 5 mm
+beads, Table 1). Its full-fidelity run is Table 1 moduli, ``dt = 5e-7 s``, pulled at 1 N/s. Every
+variant here is measured on that column and compared with that run:
+
+- **packings** (``pack_*``): a full run (fill, settle, trim, relax, pull at 40 N/s) per
+  preparation, Young's-modulus scale, fill time step and seed; the pull at 40 N/s is cheap and its
+  packing (the ``pull_start`` checkpoint) is the source of the forks below;
+- **forks** (``<packing>__r<rate>_dt<dt>``): the same packing pulled again at another rate and/or
+  time step (``granfail fork``), so the pull's effect is seen without the preparation's;
+- the preparation's effect is read across packings (same pull, other fills or seeds).
+
+Each run is a resumable granfail run in ``--runs`` (outside the repository by default: the run
+files are large and a long study outlives a session). The script starts what is missing,
+resumes what was interrupted, skips what is finished, and runs ``--jobs`` runs at once, each in
+its own ``granfail`` process (one thread each; log in ``<runs>/<name>.log``). Whatever has
+finished is measured and written to ``benchmarks/results/fidelity.json`` (one record per run),
+``fidelity.md`` (the table) and ``fidelity.png`` (deviation against cost), every time a run ends.
+
+Usage::
+
+    python benchmarks/fidelity.py --list                      # the plan and what is done
+    python benchmarks/fidelity.py --jobs 2                    # run (or resume) everything missing
+    python benchmarks/fidelity.py --only 'pack_hold_Y1_*'     # a subset (fnmatch patterns)
+    python benchmarks/fidelity.py --report                    # re-measure finished runs only
+"""
+
+from __future__ import annotations
+
+import argparse
+import fnmatch
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+RESULTS = HERE / "results"
+DEFAULT_RUNS = Path(os.environ.get("GRANFAIL_FIDELITY_RUNS", HERE.parent.parent / "fidelity-runs"))
+
+#: The full-fidelity settings of SPEC section 1/3 (with the preparation of ``REFERENCE_PREP``).
+FULL_DT, FULL_RATE = 5e-7, 1.0
+
+#: Preparations (fill and relaxation) as config overrides of the reference preset.
+PREPS: dict[str, dict[str, Any]] = {
+    # The demo's pour and rest criterion at full stiffness; the intruder is free.
+    "free": {"fill.mass_flow_rate": 1.0, "relax.ke_threshold": 1e-5, "relax.max_time": 1.0,
+             "relax.rattler_wait": 0.02},
+    # The same, the intruder held on the floor (one extra weight) until the pull.
+    "hold": {"fill.mass_flow_rate": 1.0, "relax.ke_threshold": 1e-5, "relax.max_time": 1.0,
+             "relax.rattler_wait": 0.02, "fill.hold_intruder": 1.0},
+    # The reference preset's own slower pour and stricter rest (0.5 kg/s, 1e-6 m_b g d, 3 s).
+    "slowfill": {},
+}
+REFERENCE_PREP = "hold"
+#: Every packing run pulls at this rate (cheap); slower pulls are forks of its packing.
+PACK_RATE = 40.0
+COMMON = {"pull.out_rise": 0.5, "simulation.threads": 1, "output.snapshot_every_force": 1.0,
+          "output.map_forces": [0.0, 10.0, 20.0, 30.0], "output.checkpoint_wall_s": 60.0}
+#: beta_0 total persistence is compared at this pull force (F_0), below every failure force seen.
+TP_AT_FORCE = 10.0
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One run of the study: a packing (full run) or a fork of one."""
+
+    name: str
+    group: str
+    prep: str
+    youngs_scale: float
+    seed: int
+    dt: float
+    pull_rate: float
+    source: str | None = None
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def full_fidelity(self) -> bool:
+        return (self.youngs_scale == 1.0 and self.dt == FULL_DT and self.pull_rate == FULL_RATE
+                and self.prep == REFERENCE_PREP)
+
+
+def _fmt(x: float) -> str:
+    return f"{x:g}".replace("e-0", "e-").replace("+", "")
+
+
+def pack(prep: str, youngs: float, seed: int, dt: float | None = None, group: str = "packing") -> Variant:
+    """A full run at ``PACK_RATE`` (its time step: ``dt`` or the Rayleigh-scaled default)."""
+    dt = dt if dt is not None else FULL_DT / math.sqrt(youngs)
+    name = f"pack_{prep}_Y{_fmt(youngs)}_dt{_fmt(dt)}_s{seed}"
+    over = {**PREPS[prep], **COMMON, "scene.youngs_scale": youngs, "simulation.dt": dt, "pull.rate": PACK_RATE,
+            "seed": seed}
+    return Variant(name, group, prep, youngs, seed, dt, PACK_RATE, None, over)
+
+
+def fork(source: Variant, rate: float, dt: float | None = None, group: str = "fork") -> Variant:
+    """``source``'s packing pulled at ``rate`` with time step ``dt`` (default: the source's).
+
+    A larger step than the packing's gets ``simulation.stability = "warn"``: the stability check
+    sizes the step for the pour's impacts (2.4 m/s), which a pull does not have; the pull's own
+    integration error is what the ``dt`` group measures.
+    """
+    dt = source.dt if dt is None else dt
+    name = f"{source.name}__r{_fmt(rate)}_dt{_fmt(dt)}"
+    over: dict[str, Any] = {"pull.rate": rate}
+    if dt != source.dt:
+        over["simulation.dt"] = dt
+        if dt > source.dt:
+            over["simulation.stability"] = "warn"
+    return Variant(name, group, source.prep, source.youngs_scale, source.seed, dt, rate, source.name, over)
+
+
+def plan() -> list[Variant]:
+    """Every run of the study, in the order they are worth running."""
+    ref = {s: pack(REFERENCE_PREP, 1.0, s) for s in range(5)}
+    # Cheaper whole runs: full stiffness at dt 1e-6 (the largest step whose pour impacts keep 20
+    # steps per contact), and softened moduli with the step scaled by the Rayleigh criterion.
+    quick = {s: pack(REFERENCE_PREP, 1.0, s, dt=1e-6, group="prep_dt") for s in range(5)}
+    y10 = {s: pack(REFERENCE_PREP, 0.1, s, dt=3e-6, group="youngs") for s in range(2)}
+    y100 = {s: pack(REFERENCE_PREP, 0.01, s, dt=7.5e-6, group="youngs") for s in range(2)}
+    demo_now = {s: pack("free", 3e-3, s, group="demo_preset") for s in range(2)}
+    out: list[Variant] = []
+    # 1. The pull's time step at full stiffness: same packing, 40 N/s, 1e-6 and 2e-6 s.
+    for s in (0, 1):
+        out += [ref[s], fork(ref[s], PACK_RATE, 1e-6, "dt"), fork(ref[s], PACK_RATE, 2e-6, "dt")]
+    # 2. The reference pull (1 N/s; at 2e-6 s until the 5e-7 s pulls have finished), and the
+    #    time step again at 10 N/s.
+    for s in (0, 1):
+        out += [fork(ref[s], 1.0, 2e-6, "reference"), fork(ref[s], 10.0, 2e-6, "dt"),
+                fork(ref[s], 10.0, None, "rate")]
+    # 3. Candidates for the presets, and the seed spread at the study candidate's settings.
+    for s in range(5):
+        out += [quick[s], fork(quick[s], 10.0, None, "prep_dt")]
+    for s in (0, 1):
+        out += [y10[s], fork(y10[s], 10.0, None, "youngs"), demo_now[s], fork(demo_now[s], 10.0, None, "demo_preset")]
+    # 4. The rate alone, the preparation alone (free intruder, slower pour), more moduli.
+    for s in (0, 1):
+        out += [fork(ref[s], 5.0, 2e-6, "rate"), pack("free", 1.0, s, group="prep")]
+    for s in (0, 1):
+        out += [y100[s], fork(y100[s], 10.0, None, "youngs"), fork(y10[s], 1.0, None, "youngs")]
+    for s in (2, 3, 4):
+        out += [ref[s], fork(ref[s], 10.0, 2e-6, "seeds"), fork(ref[s], 1.0, 2e-6, "seeds")]
+    out += [pack("slowfill", 1.0, s, group="prep") for s in (0, 1)]
+    # 5. Closer to full fidelity: 1 N/s at 1e-6 s, then the full-fidelity pull itself (hours
+    #    on one core each; resumable).
+    out += [fork(ref[0], 1.0, 1e-6, "reference")]
+    out += [fork(ref[s], FULL_RATE, FULL_DT, "full_fidelity") for s in (0, 1)]
+    seen: dict[str, Variant] = {}
+    for v in out:
+        seen.setdefault(v.name, v)
+    return list(seen.values())
+
+
+# ------------------------------------------------------------------------------ running
+def _run_file(runs: Path, v: Variant) -> Path:
+    return runs / v.name / "run.h5"
+
+
+def _state(runs: Path, v: Variant) -> str:
+    """'done', 'partial' (resumable), 'pulling' (has its packing, unfinished) or 'missing'."""
+    from granfail.runfile import RunFile
+
+    path = _run_file(runs, v)
+    if not path.exists():
+        return "missing"
+    try:
+        rf = RunFile(path)
+        if rf.finished:
+            return "done"
+        return "pulling" if "pull_start" in rf.events else "partial"
+    except Exception:  # a file being written, or broken: resume decides
+        return "partial"
+
+
+def _command(runs: Path, v: Variant, state: str) -> list[str]:
+    exe = [sys.executable, "-m", "granfail.cli"]
+    if state in ("partial", "pulling"):
+        return exe + ["resume", str(_run_file(runs, v))]
+    sets = [f"{k}={json.dumps(val) if isinstance(val, (list, str)) else val!r}" for k, val in v.overrides.items()]
+    flags = [x for s in sets for x in ("--set", s)]
+    if v.source is None:
+        return exe + ["run", "--preset", "reference", *flags, "--out", str(runs / v.name), "--force"]
+    return exe + ["fork", str(runs / v.source / "run.h5"), *flags, "--out", str(runs / v.name), "--force"]
+
+
+def _ready(runs: Path, v: Variant) -> bool:
+    """A fork can start once its source has its packing (the pull_start checkpoint)."""
+    return v.source is None or _state(runs, Variant(v.source, "", "", 1.0, 0, 0.0, 0.0)) in ("done", "pulling")
+
+
+def execute(variants: list[Variant], runs: Path, jobs: int, on_done) -> None:
+    """Run every variant not done, ``jobs`` at a time, forks after their source's packing."""
+    runs.mkdir(parents=True, exist_ok=True)
+    todo = [v for v in variants if _state(runs, v) != "done"]
+    active: dict[str, tuple[subprocess.Popen, Variant]] = {}
+    env = {**os.environ, "GRANFAIL_PROGRESS_INTERVAL": os.environ.get("GRANFAIL_PROGRESS_INTERVAL", "60")}
+    while todo or active:
+        for name, (proc, v) in list(active.items()):
+            if proc.poll() is not None:
+                del active[name]
+                print(f"fidelity: {name} ended with exit status {proc.returncode}", flush=True)
+                if proc.returncode == 0:
+                    on_done()
+        while len(active) < jobs:
+            nxt = next((v for v in todo if _ready(runs, v)), None)
+            if nxt is None:
+                break
+            todo.remove(nxt)
+            cmd = _command(runs, nxt, _state(runs, nxt))
+            log = open(runs / f"{nxt.name}.log", "a")
+            print(f"fidelity: start {nxt.name}: {' '.join(cmd[3:])}", flush=True)
+            active[nxt.name] = (subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env), nxt)
+        if not active and todo:
+            missing = sorted({v.source for v in todo if v.source})
+            print(f"fidelity: nothing can start; waiting for packings of {missing} that are not in this plan "
+                  "selection", flush=True)
+            return
+        time.sleep(5.0)
+
+
+# ---------------------------------------------------------------------------- measuring
+def _cpu() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _interp(x: np.ndarray, y: np.ndarray, at: float) -> float:
+    ok = np.isfinite(x) & np.isfinite(y)
+    if not ok.any() or at > x[ok].max():
+        return math.nan
+    return float(np.interp(at, x[ok], y[ok]))
+
+
+def measure(runs: Path, v: Variant) -> dict[str, Any]:
+    """The record of one finished run (forces in F_0 of its own packing, lengths in D_i)."""
+    from granfail import ph
+    from granfail.network import ContactNetwork
+    from granfail.protocol import PHASES
+    from granfail.runfile import RunFile
+
+    rf = RunFile(_run_file(runs, v))
+    s, ev = rf.summary, rf.events
+    f0, di = s["F0_N"], rf.geometry["intruder_diameter"]
+    raw = rf.series
+    pull = raw["phase"] == PHASES.index("pull")
+    fp, rise = raw["F_p"][pull], (raw["z_intruder"][pull] - ev["pull_start"]["z0"]) / di
+    t = raw["time"][pull]
+    esc_n = s["F_pf_escape_N"]
+    rec: dict[str, Any] = {
+        "variant": v.name, "group": v.group, "prep": v.prep, "youngs_scale": v.youngs_scale, "dt": v.dt,
+        "pull_rate": v.pull_rate, "seed": v.seed, "fork_of": v.source, "full_fidelity": v.full_fidelity,
+        "F_pf_first_motion": s["F_pf_first_motion"], "F_pf_escape": s["F_pf_escape"],
+        "F_pf_first_motion_N": s["F_pf_first_motion_N"], "F_pf_escape_N": esc_n, "F0_N": f0,
+        "status": s["status"], "packing_fraction": s["packing_fraction"], "n_beads": s["n_beads"],
+        "stress_state_N": s["stress_state_N"],
+    }
+    if esc_n:
+        # Creep before failure: the rise (D_i) at half and at 0.9 of the escape force.
+        rec["rise_at_0.5_escape"] = _interp(fp, rise, 0.5 * esc_n)
+        rec["rise_at_0.9_escape"] = _interp(fp, rise, 0.9 * esc_n)
+        nb = raw["N_b"][pull][fp <= 0.9 * esc_n]
+        rec["N_b_before_failure"] = float(np.nanmax(nb)) if np.isfinite(nb).any() else math.nan
+        w = rf.windowed()
+        rec["F_w_at_escape"] = _interp(w["time"], w["F_w"], ev["escape"]["time"]) / f0
+    # One force-network measure: beta_0 total persistence at a fixed pull force.
+    info = [(k, i) for k, i in enumerate(rf.snapshot_info()) if i.get("phase") == "pull"]
+    if info:
+        k, i = min(info, key=lambda ki: abs(ki[1]["F_p"] / f0 - TP_AT_FORCE))
+        if abs(i["F_p"] / f0 - TP_AT_FORCE) < 1.0:
+            net = ContactNetwork.from_snapshot(rf.snapshot(k))
+            rec["TP0_at_F"] = ph.diagrams(net, maxdim=0)[0].total_persistence()
+            rec["TP0_force_F0"] = i["F_p"] / f0
+    # Cost: a fork pays for its pull only; a packing for fill, relaxation and its 40 N/s pull.
+    pull_steps = s["steps"] - ev["pull_start"]["step"]
+    rec |= {"steps": int(pull_steps if v.source else s["steps"]), "pull_steps": int(pull_steps),
+            "wall_s": float(s["wall_s"]), "cpu": _cpu(), "threads": 1, "backend": s["backend"]}
+    if rec["steps"] > 0 and s["simulated_time_s"] > 0:
+        rec["steps_per_s"] = rec["steps"] / rec["wall_s"]
+    return rec
+
+
+def report(variants: list[Variant], runs: Path, out: Path = RESULTS) -> list[dict[str, Any]]:
+    """Measure the finished runs, add deviations from the full-fidelity reference, write files."""
+    old = {}
+    path = out / "fidelity.json"
+    if path.exists():
+        old = {r["variant"]: r for r in json.loads(path.read_text())}
+    records = []
+    for v in variants:
+        if _state(runs, v) == "done":
+            try:
+                records.append(measure(runs, v))
+            except Exception as exc:  # report what can be measured; name what cannot
+                print(f"fidelity: cannot measure {v.name}: {type(exc).__name__}: {exc}", flush=True)
+        elif v.name in old:
+            records.append(old[v.name])  # measured earlier (its run files may be elsewhere now)
+    _deviations(records)
+    out.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(records, indent=1, default=float) + "\n")
+    (out / "fidelity.md").write_text(table(records))
+    try:
+        plot(records, out / "fidelity.png")
+    except Exception as exc:
+        print(f"fidelity: no plot: {exc}", flush=True)
+    return records
+
+
+def _reference(records: list[dict[str, Any]]) -> tuple[dict[int, dict], str]:
+    """The reference record per seed: full fidelity if finished, else the closest finished stand-in."""
+    basis = "full_fidelity"
+    ref = {r["seed"]: r for r in records if r["full_fidelity"]}
+    if not ref:
+        # Stand-in until the 5e-7 s pulls finish: the reference packing at 1 N/s with the
+        # smallest time step that has finished (its time step's effect is measured in group 'dt').
+        cands = [r for r in records if r["prep"] == REFERENCE_PREP and r["youngs_scale"] == 1.0
+                 and r["pull_rate"] == FULL_RATE and r["fork_of"] and r["fork_of"].endswith(f"_s{r['seed']}")
+                 and "_dt5e-7_" in r["fork_of"]]
+        for r in sorted(cands, key=lambda r: -r["dt"]):
+            ref[r["seed"]] = r
+        basis = "1 N/s at dt " + ", ".join(sorted({_fmt(r["dt"]) for r in ref.values()})) if ref else "none"
+    return ref, basis
+
+
+def _deviations(records: list[dict[str, Any]]) -> None:
+    ref, basis = _reference(records)
+    if not ref:
+        return
+    mean = {k: float(np.mean([r[k] for r in ref.values() if r.get(k) is not None]))
+            for k in ("F_pf_first_motion", "F_pf_escape", "packing_fraction", "TP0_at_F") if
+            any(r.get(k) is not None for r in ref.values())}
+    for r in records:
+        same = ref.get(r["seed"]) if r["prep"] == REFERENCE_PREP and r["youngs_scale"] == 1.0 and r["fork_of"] \
+            and "_dt5e-7_" in (r["fork_of"] or "") else None
+        r["reference_basis"] = basis
+        r["compared_with"] = "same packing" if same else "mean over reference seeds"
+        for k, m in mean.items():
+            base = same[k] if same is not None and same.get(k) is not None else m
+            val = r.get(k)
+            r[f"dev_{k}"] = (val - base) / base if val is not None and base else None
+
+
+def table(records: list[dict[str, Any]]) -> str:
+    def pc(x):
+        return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:+.1f} %"
+
+    def g(x, f="{:.4g}"):
+        return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f.format(x)
+
+    basis = records[0].get("reference_basis", "none") if records else "none"
+    lines = [f"Reference: {basis}. Forces in F_0 of each run's packing; deviations against the same packing "
+             "for forks of a reference packing, else against the mean over reference seeds.", "",
+             "| variant | Y scale | dt (s) | rate (N/s) | seed | phi | F_pf first / escape (F_0) | dev first / escape "
+             "| rise at 0.5 / 0.9 F_esc (D_i) | N_b before | F_w at escape (F_0) | TP0 at 10 F_0 | steps | wall (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in records:
+        lines.append(
+            f"| {r['variant']} | {_fmt(r['youngs_scale'])} | {_fmt(r['dt'])} | {_fmt(r['pull_rate'])} | {r['seed']} "
+            f"| {g(r['packing_fraction'])} | {g(r['F_pf_first_motion'], '{:.2f}')} / {g(r['F_pf_escape'], '{:.2f}')} "
+            f"| {pc(r.get('dev_F_pf_first_motion'))} / {pc(r.get('dev_F_pf_escape'))} "
+            f"| {g(r.get('rise_at_0.5_escape'), '{:.2e}')} / {g(r.get('rise_at_0.9_escape'), '{:.2e}')} "
+            f"| {g(r.get('N_b_before_failure'), '{:.3f}')} | {g(r.get('F_w_at_escape'), '{:.2f}')} "
+            f"| {g(r.get('TP0_at_F'), '{:.1f}')} | {r['steps']:.3g} | {r['wall_s']:.0f} |")
+    return "\n".join(lines) + "\n"
+
+
+def plot(records: list[dict[str, Any]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pts = [r for r in records if r.get("dev_F_pf_escape") is not None]
+    if not pts:
+        return
+    groups = sorted({r["group"] for r in pts})
+    colours = dict(zip(groups, plt.cm.viridis(np.linspace(0, 0.9, len(groups)))))
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=False, constrained_layout=True)
+    for ax, key, title in zip(axes, ("dev_F_pf_first_motion", "dev_F_pf_escape"), ("first motion", "escape")):
+        for grp in groups:
+            sel = [r for r in pts if r["group"] == grp and r.get(key) is not None]
+            ax.scatter([r["wall_s"] for r in sel], [100 * r[key] for r in sel], color=colours[grp], label=grp)
+        ax.axhline(0.0, color="0.5", lw=0.8)
+        ax.axhspan(-5, 5, color="0.9", zorder=0)
+        ax.set_xscale("log")
+        ax.set_xlabel("wall time on one core (s)")
+        ax.set_ylabel(f"deviation of F_pf at {title} (%)")
+        ax.set_title(f"F_pf at {title} against the reference")
+    axes[1].legend(fontsize=8, loc="best")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=Path, default=DEFAULT_RUNS, help=f"run folder (default {DEFAULT_RUNS})")
+    ap.add_argument("--jobs", type=int, default=2, help="runs at once (one core each)")
+    ap.add_argument("--only", nargs="+", default=["*"], metavar="PATTERN", help="variants to run (fnmatch)")
+    ap.add_argument("--list", action="store_true", help="print the plan and the state of each run")
+    ap.add_argument("--report", action="store_true", help="only measure what has finished")
+    args = ap.parse_args(argv)
+    if args.jobs < 1:
+        ap.error(f"--jobs {args.jobs}: must be at least 1")
+    variants = plan()
+    chosen = [v for v in variants if any(fnmatch.fnmatch(v.name, p) for p in args.only)]
+    if args.list:
+        for v in variants:
+            print(f"{_state(args.runs, v):8s} {v.group:13s} {v.name}")
+        return 0
+    if not args.report:
+        execute(chosen, args.runs, args.jobs, on_done=lambda: report(variants, args.runs))
+    records = report(variants, args.runs)
+    print(table(records))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
