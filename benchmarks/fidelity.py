@@ -133,26 +133,27 @@ def plan() -> list[Variant]:
     # 1. The pull's time step at full stiffness: same packing, 40 N/s, 1e-6 and 2e-6 s.
     for s in (0, 1):
         out += [ref[s], fork(ref[s], PACK_RATE, 1e-6, "dt"), fork(ref[s], PACK_RATE, 2e-6, "dt")]
-    # 2. The reference pull (1 N/s; at 2e-6 s until the 5e-7 s pulls have finished), and the
-    #    time step again at 10 N/s.
-    for s in (0, 1):
-        out += [fork(ref[s], 1.0, 2e-6, "reference"), fork(ref[s], 10.0, 2e-6, "dt"),
-                fork(ref[s], 10.0, None, "rate")]
-    # 3. Candidates for the presets, and the seed spread at the study candidate's settings.
-    for s in range(5):
-        out += [quick[s], fork(quick[s], 10.0, None, "prep_dt")]
-    for s in (0, 1):
-        out += [y10[s], fork(y10[s], 10.0, None, "youngs"), demo_now[s], fork(demo_now[s], 10.0, None, "demo_preset")]
-    # 4. The rate alone, the preparation alone (free intruder, slower pour), more moduli.
+    # 2. The rate alone (10 N/s) and the time step again at 10 N/s.
+    out += [fork(ref[0], 10.0, 2e-6, "rate"), fork(ref[1], 10.0, 2e-6, "rate"), fork(ref[0], 10.0, None, "dt")]
+    # 3. The presets as they are (moduli / 333) and softened moduli, each a new packing.
+    out += [demo_now[0], demo_now[1], y10[0]]
+    # 4. The reference pull (1 N/s; at 2e-6 s until the 5e-7 s pulls have finished).
+    out += [fork(ref[0], 1.0, 2e-6, "reference")]
+    # 5. Candidates for the presets, the seed spread, the rate and the preparation alone.
+    out += [quick[0], fork(quick[0], 10.0, None, "prep_dt"), y10[1], fork(y10[0], 10.0, None, "youngs"),
+            fork(demo_now[0], 10.0, None, "demo_preset"), fork(ref[1], 1.0, 2e-6, "reference"),
+            fork(ref[1], 10.0, None, "dt")]
     for s in (0, 1):
         out += [fork(ref[s], 5.0, 2e-6, "rate"), pack("free", 1.0, s, group="prep")]
+    for s in range(1, 5):
+        out += [quick[s], fork(quick[s], 10.0, None, "prep_dt")]
     for s in (0, 1):
         out += [y100[s], fork(y100[s], 10.0, None, "youngs"), fork(y10[s], 1.0, None, "youngs")]
     for s in (2, 3, 4):
         out += [ref[s], fork(ref[s], 10.0, 2e-6, "seeds"), fork(ref[s], 1.0, 2e-6, "seeds")]
     out += [pack("slowfill", 1.0, s, group="prep") for s in (0, 1)]
-    # 5. Closer to full fidelity: 1 N/s at 1e-6 s, then the full-fidelity pull itself (hours
-    #    on one core each; resumable).
+    # 6. Closer to full fidelity: 1 N/s at 1e-6 s, then the full-fidelity pull itself (about
+    #    4e7 steps each; resumable across sessions).
     out += [fork(ref[0], 1.0, 1e-6, "reference")]
     out += [fork(ref[s], FULL_RATE, FULL_DT, "full_fidelity") for s in (0, 1)]
     seen: dict[str, Variant] = {}
@@ -186,7 +187,7 @@ def _command(runs: Path, v: Variant, state: str) -> list[str]:
     exe = [sys.executable, "-m", "granfail.cli"]
     if state in ("partial", "pulling"):
         return exe + ["resume", str(_run_file(runs, v))]
-    sets = [f"{k}={json.dumps(val) if isinstance(val, (list, str)) else val!r}" for k, val in v.overrides.items()]
+    sets = [f"{k}={json.dumps(val) if isinstance(val, (list, str)) else repr(val)}" for k, val in v.overrides.items()]
     flags = [x for s in sets for x in ("--set", s)]
     if v.source is None:
         return exe + ["run", "--preset", "reference", *flags, "--out", str(runs / v.name), "--force"]

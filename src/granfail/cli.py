@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import sys
 from pathlib import Path
 from typing import Any, Sequence
@@ -65,6 +67,8 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", required=True, help="study folder")
     sw.add_argument("--workers", type=int, help="local worker processes")
     sw.add_argument("--dask", metavar="ADDRESS", help="run on a Dask cluster at this scheduler address")
+    sw.add_argument("--force", action="store_true",
+                    help="run every point again (default: reuse finished points whose whole config matches)")
 
     pl = sub.add_parser("plot", help="plot the road to failure of a run (SPEC section 5 series against F_p)")
     pl.add_argument("run_file")
@@ -81,6 +85,7 @@ def _parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("config", help="print the resolved config as TOML (nothing runs)")
     config_args(c)
+    c.add_argument("--keys", action="store_true", help="list every key with its default, allowed range and meaning")
     return p
 
 
@@ -93,7 +98,8 @@ def _build(args: argparse.Namespace) -> dict[str, Any]:
     if args.backend:
         overrides.append(f'backend="{args.backend}"')
     if args.config is None and args.preset is None:
-        raise ConfigError("give a config file or --preset NAME (presets: demo, reference, study)")
+        raise ConfigError("give a config file or --preset NAME (presets: demo, reference, study; "
+                          "'granfail config --keys' lists every key)")
     return config.build(path=args.config, preset=args.preset, overrides=overrides)
 
 
@@ -191,6 +197,8 @@ def _parse_grid(items: Sequence[str]) -> dict[str, list[Any]]:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from . import study
 
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers {args.workers}: must be at least 1")
     base = _build(args)
     grid = _parse_grid(args.grid)
     if not grid:
@@ -210,6 +218,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         n = len(study.grid_points(grid))
         print(f"granfail: {n} runs in {args.out}", file=sys.stderr)
         rows = study.sweep(base, grid, args.out, executor=executor, max_workers=args.workers, backend=args.backend,
+                           force=args.force,
                            on_result=lambda r: print(f"done {r['name']}: F_pf escape {r['F_pf_escape']}",
                                                      file=sys.stderr))
     finally:
@@ -226,26 +235,103 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     rf = RunFile(args.run_file)
     if "pull_start" not in rf.events:
         raise ConfigError(f"{args.run_file!r} has not reached the pull yet; nothing to plot")
-    out = args.out or str(Path(args.run_file).with_name("road_to_failure.png"))
+    out = Path(args.out) if args.out else Path(args.run_file).with_name("road_to_failure.png")
+    if out.is_dir():
+        out = out / "road_to_failure.png"
+    if not out.suffix:
+        out = out.with_suffix(".png")
+    if out.exists() and out.resolve() == Path(args.run_file).resolve():
+        raise ConfigError(f"--out {str(out)!r} is the input run file; it would be overwritten. Choose another path")
+    formats = _image_formats()
+    if out.suffix[1:].lower() not in formats:
+        raise ConfigError(f"--out {str(out)!r}: unknown image type {out.suffix!r}; allowed: "
+                          f"{', '.join('.' + f for f in sorted(formats))}")
+    _check_output_file(str(out), inputs=[args.run_file], what="--out")
     print(plot_road_to_failure(args.run_file, out))
     return EXIT_OK
 
 
 def _cmd_analyse(args: argparse.Namespace) -> int:
+    from .analysis import analyse_run_file
     from .runfile import RunFile
 
-    table = RunFile(args.run_file).analyse_ph(csv=args.csv, workers=args.workers,
-                                             thresholds=tuple(args.thresholds), weight=args.weight)
+    rf = RunFile(args.run_file)
+    if args.csv is not None:
+        _check_output_file(args.csv, inputs=[args.run_file], what="--csv")
+    bad = [t for t in args.thresholds if not (math.isfinite(t) and t >= 0)]
+    if bad:
+        raise ConfigError(f"--thresholds {bad[0]!r}: thresholds must be finite numbers >= 0 (units of the mean "
+                          "normal force)")
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers {args.workers}: must be at least 1")
+    table = analyse_run_file(rf, csv=args.csv, workers=args.workers, thresholds=tuple(args.thresholds),
+                             weight=args.weight)
     print(f"analysed {len(table)} snapshots -> {args.run_file}:analysis/ph_series"
           + (f" and {args.csv}" if args.csv else ""))
     return EXIT_OK
 
 
+def _image_formats() -> set[str]:
+    from matplotlib.figure import Figure
+
+    return set(Figure().canvas.get_supported_filetypes())
+
+
+def _check_output_file(path: str, *, inputs: Sequence[str], what: str) -> None:
+    """Refuse an output path that is an input of the same command or cannot be written, before any work."""
+    out = Path(path)
+    for src in inputs:
+        if Path(src).exists() and out.exists() and out.resolve() == Path(src).resolve():
+            raise ConfigError(f"{what} {path!r} is the input {src!r}; it would be overwritten. Choose another path")
+    if out.exists() and not out.is_file():
+        raise ConfigError(f"{what} {path!r} exists and is not a regular file")
+    folder = out.parent if str(out.parent) else Path(".")
+    if not folder.is_dir():
+        raise ConfigError(f"{what} {path!r}: folder {str(folder)!r} does not exist")
+    # Try it: permission bits do not tell (root, read-only or virtual file systems such as /proc).
+    try:
+        if out.exists():
+            with open(out, "ab"):
+                pass
+        else:
+            with open(out, "xb"):
+                pass
+            out.unlink()
+    except OSError as exc:
+        raise ConfigError(f"{what} {path!r} cannot be written: {exc.strerror or exc}") from None
+
+
 def _cmd_config(args: argparse.Namespace) -> int:
     from . import config
 
+    if args.keys:
+        print(config.describe_keys())
+        return EXIT_OK
     print(config.to_toml(_build(args)), end="")
     return EXIT_OK
+
+
+def _after_interrupt(args: argparse.Namespace) -> str:
+    """What an interrupted command leaves: a run file to resume, or nothing."""
+    from .protocol.driver import RUN_FILE
+
+    path = None
+    if args.command == "resume":
+        path = Path(args.run_file)
+    elif args.command in ("run", "fork") and getattr(args, "out", None):
+        path = Path(args.out) / RUN_FILE
+    elif args.command == "run":
+        path = Path("runs") / (args.preset or Path(args.config or "run").stem) / RUN_FILE
+    if path is None:
+        return "nothing was changed"
+    try:
+        from .runfile import RunFile
+
+        if path.is_file() and RunFile(path).has_checkpoint:
+            return f"resume with 'granfail resume {path}'"
+    except GranfailError:
+        pass
+    return "it stopped before its run file held a checkpoint; nothing to resume (start it again)"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -261,8 +347,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except GranfailError as exc:
         print(f"granfail: run failed: {type(exc).__name__}: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    except BrokenPipeError:
+        # the reader went away (e.g. `granfail config --keys | head`): nothing left to tell
+        sys.stderr.close()
+        return EXIT_OK
     except KeyboardInterrupt:
-        print("granfail: interrupted; resume with 'granfail resume RUN.h5'", file=sys.stderr)
+        print(f"granfail: interrupted; {_after_interrupt(args)}", file=sys.stderr)
         return 130
 
 

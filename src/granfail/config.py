@@ -26,6 +26,11 @@ from .errors import ConfigError
 
 #: Random close packing: no random pour packs denser, so it bounds the number of beads that fit.
 MAX_PACKING_FRACTION = 0.64
+#: Largest neighbour skin (bead diameters): beyond it every body is everybody's neighbour.
+MAX_SKIN = 5.0
+#: Longest run a configuration may plan (steps to reach pull.max_force): beyond it a run
+#: would take years.
+MAX_PLANNED_STEPS = 1e11
 
 
 @dataclass(frozen=True)
@@ -44,74 +49,75 @@ class Key:
 
 _F = (int, float)
 SCHEMA: dict[str, dict[str, Key] | Key] = {
-    "seed": Key(0, int, low=0, help="seed of every random choice of the run"),
+    "seed": Key(0, int, low=0, high=2 ** 63 - 1, help="seed of every random choice of the run"),
     "backend": Key("numba", str, help="simulator backend name"),
     "scene": {
-        "column_diameter": Key(1.49, _F, low=0, low_open=True, help="D_c in D_i"),
-        "fill_height": Key(4.18, _F, low=0, low_open=True, help="H in D_i"),
-        "bead_diameter": Key(0.005, _F, low=0, low_open=True, help="d in m"),
+        "column_diameter": Key(1.49, _F, low=0, high=20, low_open=True, help="D_c in D_i"),
+        "fill_height": Key(4.18, _F, low=0, high=20, low_open=True, help="H in D_i"),
+        "bead_diameter": Key(0.005, _F, low=1e-4, high=0.02, help="d in m"),
         "friction": Key("table1", str, choices=("table1", "low"), help="friction set of SPEC section 1"),
-        "mu_intruder_bead": Key(None, _F, low=0, nullable=True, help="override of one friction coefficient"),
-        "mu_bead_bead": Key(None, _F, low=0, nullable=True, help="override of one friction coefficient"),
-        "mu_bead_side": Key(None, _F, low=0, nullable=True, help="override of one friction coefficient"),
-        "youngs_scale": Key(1.0, _F, low=0, high=1, low_open=True, help="multiplies every Young's modulus"),
+        "mu_intruder_bead": Key(None, _F, low=0, high=10, nullable=True, help="override of one friction coefficient"),
+        "mu_bead_bead": Key(None, _F, low=0, high=10, nullable=True, help="override of one friction coefficient"),
+        "mu_bead_side": Key(None, _F, low=0, high=10, nullable=True, help="override of one friction coefficient"),
+        "youngs_scale": Key(1.0, _F, low=1e-6, high=1, help="multiplies every Young's modulus"),
     },
     "simulation": {
         "dt": Key("auto", (str, int, float), help="time step in s, or 'auto' = dt_reference / sqrt(youngs_scale)"),
-        "dt_reference": Key(5e-7, _F, low=0, low_open=True, help="time step at full stiffness (s)"),
+        "dt_reference": Key(5e-7, _F, low=1e-9, high=1e-3, help="time step at full stiffness (s)"),
         "skin": Key("auto", (str, int, float), help="neighbour skin in bead diameters, or 'auto' (backend default)"),
-        "threads": Key(0, int, low=0, help="worker threads (0 = backend default)"),
-        "chunk_steps": Key(1000, int, low=1, help="steps per compiled chunk"),
+        "threads": Key(0, int, low=0, high=1024, help="worker threads (0 = backend default)"),
+        "chunk_steps": Key(1000, int, low=1, high=10 ** 6, help="steps per compiled chunk"),
         "stability": Key("error", str, choices=("error", "warn")),
-        "max_rayleigh_fraction": Key(0.3, _F, low=0, low_open=True),
+        "max_rayleigh_fraction": Key(0.3, _F, low=0, high=1, low_open=True,
+                                     help="largest allowed dt / Rayleigh time step"),
     },
     "fill": {
-        "mass_flow_rate": Key(0.5, _F, low=0, low_open=True, help="poured mass per second (kg/s)"),
-        "n_beads": Key(0, int, low=0, help="beads to pour; 0 = pour_fraction of the bed volume"),
+        "mass_flow_rate": Key(0.5, _F, low=1e-3, high=100, help="poured mass per second (kg/s)"),
+        "n_beads": Key(0, int, low=0, high=10 ** 7, help="beads to pour; 0 = pour_fraction of the bed volume"),
         "pour_fraction": Key(0.60, _F, low=0, high=MAX_PACKING_FRACTION, low_open=True,
                              help="poured bead volume / (bed volume below H) when n_beads = 0"),
-        "insert_gap": Key(0.3, _F, low=0, help="gap between H and the insertion region (D_i)"),
-        "insert_height": Key(1.0, _F, low=0, low_open=True, help="thickness of the insertion region (D_i)"),
-        "insert_speed": Key(0.5, _F, low=0, help="initial downward speed of poured beads (m/s)"),
-        "batch_interval": Key(0.005, _F, low=0, low_open=True, help="time between insertions (s)"),
-        "max_time": Key(20.0, _F, low=0, low_open=True, help="give up pouring after this time (s)"),
+        "insert_gap": Key(0.3, _F, low=0, high=20, help="gap between H and the insertion region (D_i)"),
+        "insert_height": Key(1.0, _F, low=0, high=20, low_open=True, help="thickness of the insertion region (D_i)"),
+        "insert_speed": Key(0.5, _F, low=0, high=20, help="initial downward speed of poured beads (m/s)"),
+        "batch_interval": Key(0.005, _F, low=0, high=1, low_open=True, help="time between insertions (s)"),
+        "max_time": Key(20.0, _F, low=0, high=1000, low_open=True, help="give up pouring after this time (s)"),
         "hold_intruder": Key(0.0, _F, low=0, high=100,
                              help="press the intruder onto the floor with this many times its weight during the "
                                   "fill, settle and relax (released when the pull starts; 0 = free)"),
     },
     "relax": {
-        "ke_threshold": Key(1e-6, _F, low=0, low_open=True,
+        "ke_threshold": Key(1e-6, _F, low=0, high=1, low_open=True,
                             help="mean kinetic energy per bead at rest, in m_bead g d"),
-        "max_time": Key(3.0, _F, low=0, low_open=True, help="longest relaxation of each stage (s)"),
-        "rattler_wait": Key(0.05, _F, low=0, help="accept a bed at rest but for rattlers after this time (s)"),
+        "max_time": Key(3.0, _F, low=0, high=1000, low_open=True, help="longest relaxation of each stage (s)"),
+        "rattler_wait": Key(0.05, _F, low=0, high=1000, help="accept a bed at rest but for rattlers after this time (s)"),
         "trim": Key(True, bool, help="remove beads whose centre is above H after settling"),
     },
     "pull": {
-        "rate": Key(1.0, _F, low=0, low_open=True, help="r in F = m_i g + r t (N/s)"),
-        "first_motion_rise": Key(0.005, _F, low=0, low_open=True, help="rise at first motion (D_i)"),
-        "escape_rise": Key(0.05, _F, low=0, low_open=True, help="rise needed for escape (D_i)"),
-        "escape_velocity": Key(0.05, _F, low=0, low_open=True,
+        "rate": Key(1.0, _F, low=1e-3, high=1e5, help="r in F = m_i g + r t (N/s)"),
+        "first_motion_rise": Key(0.005, _F, low=0, high=1, low_open=True, help="rise at first motion (D_i)"),
+        "escape_rise": Key(0.05, _F, low=0, high=5, low_open=True, help="rise needed for escape (D_i)"),
+        "escape_velocity": Key(0.05, _F, low=0, high=100, low_open=True,
                                help="upward speed needed for escape (sqrt(g D_i))"),
-        "velocity_window": Key(0.05, _F, low=0, low_open=True,
+        "velocity_window": Key(0.05, _F, low=0, high=100, low_open=True,
                                help="window of the intruder's mean velocity (time units)"),
-        "out_height": Key(0.5, _F, low=0, help="the intruder's bottom this far above the bed ends the pull (D_i)"),
-        "out_rise": Key(0.0, _F, low=0, help="or, after escape, a rise this large ends it (D_i; 0 = off)"),
-        "max_force": Key(500.0, _F, low=0, low_open=True, help="stop without escape at this F_p (F_0)"),
+        "out_height": Key(0.5, _F, low=0, high=20, help="the intruder's bottom this far above the bed ends the pull (D_i)"),
+        "out_rise": Key(0.0, _F, low=0, high=20, help="or, after escape, a rise this large ends it (D_i; 0 = off)"),
+        "max_force": Key(500.0, _F, low=0, high=1e5, low_open=True, help="stop without escape at this F_p (F_0)"),
         "after_escape": Key("hold", str, choices=("hold", "ramp"),
                             help="after escape: hold F_p at its escape value, or keep ramping"),
-        "max_hold_time": Key(50.0, _F, low=0, low_open=True,
+        "max_hold_time": Key(50.0, _F, low=0, high=1e4, low_open=True,
                              help="give up if the intruder is not out this long after escape (time units)"),
     },
     "output": {
-        "sample_interval": Key(0.02, _F, low=0, low_open=True, help="time between series samples (time units)"),
-        "fw_window": Key(0.13, _F, low=0, low_open=True, help="F_w averaging window (time units)"),
-        "average_window": Key(0.13, _F, low=0, low_open=True, help="running-average window (time units)"),
-        "nb_window": Key(0.84, _F, low=0, low_open=True, help="N_b window (time units)"),
-        "snapshot_every_force": Key(1.0, _F, low=0, help="snapshot every dF_p during the pull (F_0; 0 = off)"),
-        "snapshot_every_steps": Key(0, int, low=0, help="snapshot every k steps of every phase (0 = off)"),
+        "sample_interval": Key(0.02, _F, low=1e-4, high=10, help="time between series samples (time units)"),
+        "fw_window": Key(0.13, _F, low=0, high=100, low_open=True, help="F_w averaging window (time units)"),
+        "average_window": Key(0.13, _F, low=0, high=100, low_open=True, help="running-average window (time units)"),
+        "nb_window": Key(0.84, _F, low=0, high=100, low_open=True, help="N_b window (time units)"),
+        "snapshot_every_force": Key(1.0, _F, low=0, high=1e4, help="snapshot every dF_p during the pull (F_0; 0 = off)"),
+        "snapshot_every_steps": Key(0, int, low=0, high=10 ** 12, help="snapshot every k steps of every phase (0 = off)"),
         "map_forces": Key([], list, help="pull forces (F_0) at which (r, z) force maps are stored"),
-        "map_cell": Key(0.1, _F, low=0, low_open=True, help="cell size of the force maps (D_i)"),
-        "checkpoint_wall_s": Key(60.0, _F, low=0, help="wall time between checkpoints (s)"),
+        "map_cell": Key(0.1, _F, low=0.01, high=5, help="cell size of the force maps (D_i)"),
+        "checkpoint_wall_s": Key(60.0, _F, low=0, high=86400, help="wall time between checkpoints (s)"),
         "compression": Key(4, int, low=0, high=9, help="gzip level of the snapshot datasets"),
     },
 }
@@ -168,20 +174,46 @@ def _check(path: str, value: Any) -> Any:
             low = 0.0
         if path in ("simulation.dt", "simulation.skin") and value <= 0:
             raise ConfigError(f"{path} = {value!r} must be > 0 or 'auto'")
+        if path == "simulation.skin" and value > MAX_SKIN:
+            raise ConfigError(f"{path} = {value!r} must be <= {MAX_SKIN:g} bead diameters or 'auto'")
+        if path == "simulation.dt" and value > 1e-2:
+            raise ConfigError(f"{path} = {value!r} must be <= 0.01 s or 'auto'")
         if low is not None and (value < low or (spec.low_open and value == low)):
             raise ConfigError(f"{path} = {value!r} must be {'>' if spec.low_open else '>='} {low:g}")
         if high is not None and value > high:
             raise ConfigError(f"{path} = {value!r} must be <= {high:g}")
     if path == "output.map_forces":
         for k, f in enumerate(value):
-            if isinstance(f, bool) or not isinstance(f, (int, float)) or not f >= 0:
-                raise ConfigError(f"output.map_forces[{k}] = {f!r} must be a number >= 0 (F_0)")
+            if isinstance(f, bool) or not isinstance(f, (int, float)) or not (math.isfinite(f) and f >= 0):
+                raise ConfigError(f"output.map_forces[{k}] = {f!r} must be a finite number >= 0 (F_0)")
     return value
 
 
 def _kind_name(kinds: Iterable[type]) -> str:
     names = {int: "an integer", float: "a number", str: "a string", bool: "true or false", list: "a list"}
     return " or ".join(dict.fromkeys(names.get(k, k.__name__) for k in kinds))
+
+
+def describe_keys() -> str:
+    """One line per key: dotted name, default, allowed values or range, meaning (``granfail config --keys``)."""
+    lines = []
+    for path in all_keys():
+        spec = _key(path)
+        if spec.choices is not None:
+            allowed = "one of " + ", ".join(map(repr, spec.choices))
+        elif spec.low is not None or spec.high is not None or path in ("simulation.dt", "simulation.skin"):
+            low = spec.low if spec.low is not None else 0
+            high = spec.high if spec.high is not None else (MAX_SKIN if path == "simulation.skin" else
+                                                              0.01 if path == "simulation.dt" else None)
+            lo = f"{'(' if spec.low_open or spec.low is None else '['}{low:g}"
+            hi = f"{high:g}]" if high is not None else "inf)"
+            allowed = f"range {lo}, {hi}" + (" or 'auto'" if isinstance(spec.default, str) else "")
+            if spec.nullable:
+                allowed += " or unset"
+        else:
+            allowed = _kind_name(spec.kind if isinstance(spec.kind, tuple) else (spec.kind,))
+        lines.append(f"{path} = {spec.default!r}  [{allowed}]  {spec.help}".rstrip())
+    return "\n".join(lines)
 
 
 def defaults() -> dict[str, Any]:
@@ -277,13 +309,9 @@ def nest(flat: Mapping[str, Any]) -> dict[str, Any]:
 
 def load_toml(path: str | Path) -> dict[str, Any]:
     """Read a config TOML file (not yet validated)."""
-    path = Path(path)
-    try:
-        return tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"config file {str(path)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"config file {str(path)!r} is not valid TOML: {exc}") from None
+    from ._toml import read_toml
+
+    return read_toml(path, "config file")
 
 
 def build(*, path: str | Path | None = None, preset: str | None = None,
@@ -304,7 +332,12 @@ def build(*, path: str | Path | None = None, preset: str | None = None,
             raise ConfigError(f"unknown preset {preset!r}; allowed: {', '.join(PRESETS)}")
         cfg = merge(cfg, PRESETS[preset], f"preset {preset!r}")
     if path is not None:
-        cfg = merge(cfg, load_toml(path), f"config file {str(path)!r}")
+        data = load_toml(path)
+        if not data and preset is None:
+            # An empty file would silently mean the full-fidelity defaults (hours of computing).
+            raise ConfigError(f"config file {str(path)!r} sets no keys; name a preset (--preset "
+                              f"{', '.join(PRESETS)}) or set the keys to change from the defaults")
+        cfg = merge(cfg, data, f"config file {str(path)!r}")
     if isinstance(overrides, Mapping):
         flat = dict(overrides)
     else:

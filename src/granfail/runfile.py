@@ -21,10 +21,11 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
+import re
 import time
 import tomllib
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any, Callable, Iterable, Mapping
 
 import h5py
 import numpy as np
@@ -149,6 +150,63 @@ def _open_read(path: Path) -> h5py.File:
     return h5py.File(path, "r", locking=False)
 
 
+#: A read that fails while another process writes the file is tried again this often.
+READ_ATTEMPTS = 6
+READ_WAIT_S = 0.25
+#: Attributes every run file has (from its creation on).
+REQUIRED_ATTRS = ("format", "backend", "config_toml", "scene_toml", "options_json", "geometry_json")
+
+
+def read_file(path: Path, fn: Callable[[h5py.File], Any]) -> Any:
+    """``fn(file)`` on the run file opened for reading, with every failure made a clear error.
+
+    Readers do not lock (a run being written must not be disturbed), so a read can meet the file
+    in the middle of a commit; it is tried again a few times. What still fails is reported as
+    :class:`~granfail.runlock.RunFileBusyError` ("being written, try again") when a writer holds
+    the file's lock, else as a :class:`ConfigError` naming the missing part or the damage.
+    """
+    from . import runlock
+
+    last: BaseException | None = None
+    for attempt in range(READ_ATTEMPTS):
+        try:
+            with _open_read(path) as f:
+                return fn(f)
+        except (ConfigError, IndexError):
+            raise
+        except (KeyError, OSError, RuntimeError, ValueError, TypeError) as exc:
+            last = exc
+        writer = _other_writer(path)
+        if writer is None and attempt >= 1:
+            break
+        time.sleep(READ_WAIT_S)
+    writer = _other_writer(path)
+    if writer is not None:
+        raise runlock.RunFileBusyError(f"run file {str(path)!r} is being written by {runlock.describe(writer)} "
+                                       f"and could not be read just now ({_reason(last)}); try again") from None
+    if isinstance(last, KeyError):
+        raise ConfigError(f"{str(path)!r} is not a complete granfail run file: {_reason(last)}") from None
+    raise ConfigError(f"run file {str(path)!r} is damaged and cannot be read: {_reason(last)}") from None
+
+
+def _other_writer(path: Path) -> dict[str, Any] | None:
+    """The lock holder of ``path`` when it is another process (this one's own hold is no reason)."""
+    import os
+
+    from . import runlock
+
+    holder = runlock.owner(path)
+    return None if holder is None or holder.get("pid") == os.getpid() else holder
+
+
+def _reason(exc: BaseException | None) -> str:
+    if isinstance(exc, KeyError):
+        text = str(exc.args[0]) if exc.args else ""
+        m = re.search(r"object '([^']+)' doesn't exist", text)
+        return f"{m.group(1)!r} is missing" if m else (f"{text} is missing" if text else "a part is missing")
+    return f"{type(exc).__name__}: {exc}" if exc is not None else "unknown error"
+
+
 def _open_append(path: Path, attempts: int = 40, wait: float = 0.25) -> h5py.File:
     """Open for writing, retrying for a while if another process holds the file."""
     for k in range(attempts):
@@ -249,7 +307,7 @@ class RunFileWriter:
 
     def read_checkpoint(self, name: str = "checkpoint") -> dict[str, Any]:
         """A checkpoint (the last one by default): ``sim_state``, ``protocol``, ``arrays``, ``scene_toml``, counts."""
-        with _open_read(self.path) as f:
+        def read(f: h5py.File) -> dict[str, Any]:
             if name not in f:
                 what = "checkpoint to resume from" if name == "checkpoint" else f"{name!r} checkpoint"
                 raise ConfigError(f"run file {str(self.path)!r} has no {what}")
@@ -258,6 +316,8 @@ class RunFileWriter:
                     "protocol": json.loads(g.attrs["protocol_json"]), "scene_toml": str(g.attrs["scene_toml"]),
                     "series_rows": int(g.attrs["series_rows"]), "n_snapshots": int(g.attrs["n_snapshots"]),
                     "n_maps": int(g.attrs["n_maps"])}
+
+        return read_file(self.path, read)
 
     def truncate_to_checkpoint(self, ckpt: Mapping[str, Any]) -> None:
         """Drop rows, snapshots and maps written after the checkpoint ``ckpt``."""
@@ -284,20 +344,36 @@ class RunFile:
         self.path = Path(path)
         if not self.path.exists():
             raise ConfigError(f"run file {str(self.path)!r} does not exist")
-        try:
-            with _open_read(self.path) as f:
-                fmt = f.attrs.get("format")
-                self.attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
-        except OSError as exc:
-            raise ConfigError(f"{str(self.path)!r} is not a readable HDF5 file: {exc}") from None
+        if not self.path.is_file():
+            raise ConfigError(f"run file {str(self.path)!r} is not a file")
+        if not h5py.is_hdf5(self.path):
+            from . import runlock
+
+            writer = runlock.owner(self.path)
+            if writer is not None:
+                raise runlock.RunFileBusyError(f"run file {str(self.path)!r} is being created by "
+                                               f"{runlock.describe(writer)}; try again")
+            raise ConfigError(f"{str(self.path)!r} is not an HDF5 file (not a granfail run file)")
+        self.attrs = self._read(lambda f: {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()})
+        fmt = self.attrs.get("format")
         if fmt != FORMAT:
             raise ConfigError(f"{str(self.path)!r} is not a granfail run file (format attribute {fmt!r})")
+        missing = [k for k in REQUIRED_ATTRS if k not in self.attrs]
+        if missing:
+            raise ConfigError(f"{str(self.path)!r} is not a complete granfail run file: attribute "
+                              f"{missing[0]!r} is missing")
+
+    def _read(self, fn: Callable[[h5py.File], Any]) -> Any:
+        return read_file(self.path, fn)
 
     # metadata
     @property
     def config(self) -> dict[str, Any]:
         """The run configuration (nested dict)."""
-        return tomllib.loads(self.attrs["config_toml"])
+        try:
+            return tomllib.loads(self.attrs["config_toml"])
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"run file {str(self.path)!r} is damaged: its stored config is not TOML ({exc})") from None
 
     @property
     def backend(self) -> str:
@@ -319,10 +395,7 @@ class RunFile:
         return Scene.from_dict(tomllib.loads(self.attrs["scene_toml"]))
 
     def _json_attr(self, group: str) -> dict[str, Any] | None:
-        with _open_read(self.path) as f:
-            if group not in f:
-                return None
-            return json.loads(f[group].attrs["json"])
+        return self._read(lambda f: json.loads(f[group].attrs["json"]) if group in f else None)
 
     @property
     def events(self) -> dict[str, Any]:
@@ -340,23 +413,20 @@ class RunFile:
 
     @property
     def has_checkpoint(self) -> bool:
-        with _open_read(self.path) as f:
-            return "checkpoint" in f
+        return self._read(lambda f: "checkpoint" in f)
 
     def checkpoint_info(self) -> dict[str, Any] | None:
         """Phase, time and step of the last checkpoint (None without one)."""
-        with _open_read(self.path) as f:
-            if "checkpoint" not in f:
-                return None
-            p = json.loads(f["checkpoint"].attrs["protocol_json"])
+        p = self._read(lambda f: json.loads(f["checkpoint"].attrs["protocol_json"]) if "checkpoint" in f else None)
+        if p is None:
+            return None
         return {"phase": p["phase"], "time": p["time"], "step": p["step"]}
 
     # data
     @property
     def series(self) -> dict[str, np.ndarray]:
         """Raw sample columns (SI), see :data:`granfail.measures.SAMPLE_FIELDS`."""
-        with _open_read(self.path) as f:
-            return {k: v[()] for k, v in f["series/raw"].items()}
+        return self._read(lambda f: {k: v[()] for k, v in f["series/raw"].items()})
 
     def windowed(self) -> dict[str, np.ndarray]:
         """The reported series (SI), with the run's windows (:func:`granfail.measures.windowed_series`)."""
@@ -368,17 +438,15 @@ class RunFile:
                                fw_window=out["fw_window"], average_window=out["average_window"])
 
     def __len__(self) -> int:
-        with _open_read(self.path) as f:
-            return len(f["snapshots"])
+        return self._read(lambda f: len(f["snapshots"]))
 
     def snapshot_info(self) -> list[dict[str, Any]]:
         """Time, step, phase and F_p of every stored snapshot."""
-        with _open_read(self.path) as f:
-            return [dict(f["snapshots"][k].attrs) | {"name": k} for k in sorted(f["snapshots"])]
+        return self._read(lambda f: [dict(f["snapshots"][k].attrs) | {"name": k} for k in sorted(f["snapshots"])])
 
     def snapshot(self, k: int) -> Snapshot:
         """The k-th stored snapshot (negative k counts from the end)."""
-        with _open_read(self.path) as f:
+        def one(f: h5py.File) -> Snapshot:
             names = sorted(f["snapshots"])
             if not names:
                 raise IndexError(f"{str(self.path)!r} holds no snapshots")
@@ -388,46 +456,17 @@ class RunFile:
                 raise IndexError(f"snapshot {k} out of range; the file holds {len(names)}") from None
             return read_snapshot(f["snapshots"][name])
 
+        return self._read(one)
+
     def snapshots(self) -> list[Snapshot]:
         """Every stored snapshot, in time order."""
-        with _open_read(self.path) as f:
-            return [read_snapshot(f["snapshots"][k]) for k in sorted(f["snapshots"])]
+        return self._read(lambda f: [read_snapshot(f["snapshots"][k]) for k in sorted(f["snapshots"])])
 
-    def analyse_ph(self, *, csv: str | Path | None = None, write: bool = True, workers: int | None = None,
-                   **options: Any):
-        """Persistent-homology time series of the stored snapshots (:func:`granfail.ph.analyse_run`).
-
-        Parameters
-        ----------
-        csv : path, optional
-            Also write the table as CSV.
-        write : bool
-            Store the table in the run file under ``analysis/ph_series`` (replacing an older one).
-        workers : int, optional
-            Worker processes (default: serial for a handful of snapshots, else all cores).
-        **options
-            Any keyword of :func:`granfail.ph.analyse_run` (thresholds, weight, slab_edges ...).
-
-        Returns
-        -------
-        granfail.ph.timeseries.Table
-        """
-        from .ph.timeseries import analyse_run, write_table
-
-        info = self.snapshot_info()
-        if not info:
-            raise ConfigError(f"{str(self.path)!r} holds no snapshots to analyse")
-        options.setdefault("length_scale", self.geometry["intruder_diameter"])
-        table = analyse_run(self.snapshots(), np.array([float(i.get("F_p", np.nan)) for i in info]),
-                            workers=workers, **options)
-        if write:
-            with _open_append(self.path) as f:
-                write_table(f.require_group("analysis"), table)
-        if csv is not None:
-            table.to_csv(csv)
-        return table
+    def open_append(self) -> h5py.File:
+        """The file opened for writing (a context manager), for tables derived from the run
+        (e.g. :func:`granfail.analysis.analyse_run_file`); hold its lock (:mod:`granfail.runlock`)."""
+        return _open_append(self.path)
 
     def maps(self) -> list[dict[str, Any]]:
         """The stored (r, z) force maps, each a dict of arrays plus its attrs (``F_p``...)."""
-        with _open_read(self.path) as f:
-            return [read_tree(f["maps"][k]) for k in sorted(f["maps"])]
+        return self._read(lambda f: [read_tree(f["maps"][k]) for k in sorted(f["maps"])])

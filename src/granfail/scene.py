@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
@@ -550,14 +549,9 @@ class Scene:
     @classmethod
     def from_toml(cls, path: str | Path) -> "Scene":
         """Load a scene from a TOML file (see ``docs/scene.md`` for the layout)."""
-        path = Path(path)
-        try:
-            data = tomllib.loads(path.read_text())
-        except FileNotFoundError:
-            raise ConfigError(f"scene file {str(path)!r} does not exist") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"scene file {str(path)!r} is not valid TOML: {exc}") from None
-        return cls.from_dict(data)
+        from ._toml import read_toml
+
+        return cls.from_dict(read_toml(path, "scene file"))
 
     def to_toml(self, path: str | Path | None = None) -> str:
         """Write the scene as TOML (to ``path`` if given) and return the text."""

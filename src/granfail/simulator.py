@@ -139,6 +139,50 @@ class StabilityReport:
         return out
 
 
+def check_start_overlaps(scene: Scene, max_fraction: float) -> None:
+    """Refuse a scene whose bodies already overlap each other or a wall by more than
+    ``max_fraction`` of the (smaller) radius: the first step would push them apart at a speed
+    the time step cannot follow, and the run would stop blaming the time step."""
+    b = scene.bodies
+    n = len(b)
+    if n == 0:
+        return
+    for w in scene.walls:
+        depth = b.radii - w.signed_distance(b.positions)
+        frac = depth / b.radii
+        k = int(np.argmax(frac))
+        if frac[k] > max_fraction:
+            raise ConfigError(f"body {k} at {tuple(float(x) for x in b.positions[k])} reaches {depth[k]:.3g} m "
+                              f"({frac[k]:.2g} of its radius) into wall {w.name!r} at the start; allowed: at most "
+                              f"{max_fraction:g} (SimulatorOptions.max_overlap_fraction). Move it out")
+    if n > 1:
+        from scipy.spatial import cKDTree
+
+        pairs = cKDTree(b.positions).query_pairs(2.0 * float(b.radii.max()), output_type="ndarray")
+        if len(pairs):
+            i, j = pairs[:, 0], pairs[:, 1]
+            gap = np.linalg.norm(b.positions[i] - b.positions[j], axis=1) - b.radii[i] - b.radii[j]
+            frac = -gap / np.minimum(b.radii[i], b.radii[j])
+            k = int(np.argmax(frac))
+            if frac[k] > max_fraction:
+                raise ConfigError(f"bodies {int(i[k])} and {int(j[k])} overlap by {-gap[k]:.3g} m ({frac[k]:.2g} of "
+                                  f"the smaller radius) at the start; allowed: at most {max_fraction:g} "
+                                  "(SimulatorOptions.max_overlap_fraction). Move them apart")
+
+
+def body_indices(indices: Any, n_bodies: int) -> np.ndarray:
+    """Sorted unique body indices from ``indices``; ConfigError for non-integers or indices out of range."""
+    arr = np.asarray(indices)
+    if arr.size == 0:
+        return np.zeros(0, np.int64)
+    if arr.dtype.kind not in "iu":
+        raise ConfigError(f"body indices must be integers, got {arr.ravel()[:3].tolist()} (dtype {arr.dtype})")
+    idx = np.unique(arr.astype(np.int64).ravel())
+    if idx[0] < 0 or idx[-1] >= n_bodies:
+        raise ConfigError(f"body index {int(idx[0] if idx[0] < 0 else idx[-1])} is outside 0..{n_bodies - 1}")
+    return idx
+
+
 def stability_report(scene: Scene, options: SimulatorOptions) -> StabilityReport:
     """Rayleigh time step and Hertz contact time of ``scene`` under ``options`` (SPEC section 2)."""
     b = scene.bodies
@@ -194,6 +238,7 @@ class Simulator(abc.ABC):
             raise ConfigError(f"options must be SimulatorOptions, got {type(options).__name__}")
         self.options = options
         self.initial_scene = scene
+        check_start_overlaps(scene, options.max_overlap_fraction)
         self.check_stability(scene, options)
 
     # ------------------------------------------------------------------------------- creation
@@ -291,9 +336,24 @@ class Simulator(abc.ABC):
         bool
             True if the condition became true, False otherwise.
         """
+        if time is not None:
+            if isinstance(time, bool) or not isinstance(time, (int, float, np.integer, np.floating)):
+                raise ConfigError(f"run_until: time = {time!r} must be a number (s)")
+            if math.isnan(time):
+                raise ConfigError("run_until: time = nan; give a finite time in s (or math.inf with max_steps "
+                                  "or a condition)")
+            if math.isinf(time):
+                if time < 0:
+                    raise ConfigError("run_until: time = -inf; give a finite time in s")
+                if condition is None and max_steps is None:
+                    raise ConfigError("run_until: time = inf would never end; add max_steps or a condition")
+                time = None  # no time limit
+        if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer))
+                                      or max_steps < 0):
+            raise ConfigError(f"run_until: max_steps = {max_steps!r} must be a non-negative integer")
         if time is None and condition is None and max_steps is None:
             raise ConfigError("run_until needs a time, a condition or max_steps")
-        if not isinstance(check_every, int) or check_every < 1:
+        if isinstance(check_every, bool) or not isinstance(check_every, int) or check_every < 1:
             raise ConfigError(f"check_every = {check_every!r} must be a positive integer")
         taken = 0
         while True:

@@ -23,6 +23,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from . import config as _config
 from .errors import ConfigError
+from .runlock import RunFileBusyError
 
 #: The grid of SPEC section 7: F_pf against H for both column diameters and both friction sets.
 STUDY_GRID: dict[str, list[Any]] = {
@@ -58,26 +59,60 @@ def point_name(point: Mapping[str, Any]) -> str:
     return f"{safe}_{hashlib.sha1(text.encode()).hexdigest()[:8]}"
 
 
-def run_point(cfg: Mapping[str, Any], out_dir: str, backend: str | None = None) -> dict[str, Any]:
-    """Run (or resume, or just read) one point; what the executor calls. Returns its summary."""
+def config_differences(a: Mapping[str, Any], b: Mapping[str, Any]) -> list[str]:
+    """Dotted keys whose values differ between two complete configs."""
+    flat_a, flat_b = ({k: _config.get(c, k) for k in _config.all_keys()} for c in (a, b))
+    return [k for k in flat_a if flat_a[k] != flat_b[k]]
+
+
+def _check_reuse(cfg: Mapping[str, Any], stored: Mapping[str, Any], where: Path, backend: str | None) -> None:
+    want = dict(cfg) if backend is None else {**cfg, "backend": backend}
+    diff = config_differences(_config.validate(want), _config.validate(stored))
+    # When the checkpoint interval changes, the result does not.
+    diff = [k for k in diff if k != "output.checkpoint_wall_s"]
+    if diff:
+        shown = ", ".join(f"{k} = {_config.get(stored, k)!r} there, {_config.get(want, k)!r} here" for k in diff[:3])
+        raise ConfigError(f"{str(where)!r} holds a run of another config ({shown}"
+                          f"{', ...' if len(diff) > 3 else ''}): it is not reused; use another study folder or "
+                          "--force to run the point again")
+
+
+def run_point(cfg: Mapping[str, Any], out_dir: str, backend: str | None = None, force: bool = False) -> dict[str, Any]:
+    """Run (or resume, or just read) one point; what the executor calls. Returns its summary.
+
+    A finished or interrupted run in ``out_dir`` is reused only when its whole resolved config
+    is this point's (else ConfigError, or with ``force`` the point runs again from scratch).
+    """
     from . import protocol
     from .runfile import RunFile
 
     out = Path(out_dir)
     summary_path = out / protocol.SUMMARY_FILE
-    if summary_path.exists():
-        return json.loads(summary_path.read_text())
     run_path = out / protocol.RUN_FILE
+    if force:
+        return protocol.run(cfg, out, backend=backend, progress=False, overwrite=True)
+    if summary_path.exists():
+        summary = json.loads(summary_path.read_text())
+        _check_reuse(cfg, summary["config"], out, backend)
+        return summary
     if run_path.exists():
         try:
             rf = RunFile(run_path)
-            if rf.finished:
+            stored = rf.config
+        except ConfigError:
+            stored = None  # an unreadable partial file (killed while created): start again
+        if stored is not None:
+            _check_reuse(cfg, stored, out, backend)
+        try:
+            if stored is not None and rf.finished:
                 # Finished, but killed before summary.json was written next to it.
                 summary = rf.summary
                 summary_path.write_text(json.dumps(summary, indent=2) + "\n")
                 return summary
-            if rf.has_checkpoint:
+            if stored is not None and rf.has_checkpoint:
                 return protocol.resume(run_path, backend=backend, progress=False)
+        except RunFileBusyError:
+            raise
         except ConfigError:
             pass  # an unreadable partial file (killed while created): start the point again
     return protocol.run(cfg, out, backend=backend, progress=False, overwrite=True)
@@ -85,7 +120,8 @@ def run_point(cfg: Mapping[str, Any], out_dir: str, backend: str | None = None) 
 
 def sweep(base: Mapping[str, Any], grid: Mapping[str, Sequence[Any]], out_dir: str | Path, *,
           executor: Executor | None = None, max_workers: int | None = None, backend: str | None = None,
-          on_result: Callable[[dict[str, Any]], None] | None = None, plot: bool = True) -> list[dict[str, Any]]:
+          on_result: Callable[[dict[str, Any]], None] | None = None, plot: bool = True,
+          force: bool = False) -> list[dict[str, Any]]:
     """Run every grid point as an independent run; write the table (and plot); return its rows.
 
     Parameters
@@ -99,8 +135,14 @@ def sweep(base: Mapping[str, Any], grid: Mapping[str, Sequence[Any]], out_dir: s
         Where to run; default a ``ProcessPoolExecutor(max_workers)`` owned by this call.
     on_result : callable, optional
         Called with each finished row (e.g. to report progress).
+    force : bool
+        Run every point again, even one whose folder holds a finished run (default: a finished
+        point is reused when its whole config matches, and refused when it does not).
     """
     from .protocol.plan import make_plan
+
+    if max_workers is not None and (isinstance(max_workers, bool) or max_workers < 1):
+        raise ConfigError(f"max_workers = {max_workers!r} must be an integer >= 1")
 
     out = Path(out_dir)
     points = grid_points(grid)
@@ -123,7 +165,10 @@ def sweep(base: Mapping[str, Any], grid: Mapping[str, Sequence[Any]], out_dir: s
         executor = ProcessPoolExecutor(mp_context=_process_context(), max_workers=max_workers or max(1, (os.cpu_count() or 2) // 2))
     rows: dict[int, dict[str, Any]] = {}
     try:
-        futures = {executor.submit(run_point, cfg, str(out / name), backend): k
+        if not force:
+            for cfg, name in zip(configs, names):  # every reuse refused before any point runs
+                _precheck_reuse(cfg, out / name, backend)
+        futures = {executor.submit(run_point, cfg, str(out / name), backend, force): k
                    for k, (cfg, name) in enumerate(zip(configs, names))}
         from concurrent.futures import as_completed
 
@@ -142,6 +187,21 @@ def sweep(base: Mapping[str, Any], grid: Mapping[str, Sequence[Any]], out_dir: s
     if plot:
         plot_study(ordered, out / PLOT_FILE)
     return ordered
+
+
+def _precheck_reuse(cfg: Mapping[str, Any], out: Path, backend: str | None) -> None:
+    from . import protocol
+    from .runfile import RunFile
+
+    summary_path, run_path = out / protocol.SUMMARY_FILE, out / protocol.RUN_FILE
+    if summary_path.exists():
+        _check_reuse(cfg, json.loads(summary_path.read_text())["config"], out, backend)
+    elif run_path.exists():
+        try:
+            stored = RunFile(run_path).config
+        except ConfigError:
+            return
+        _check_reuse(cfg, stored, out, backend)
 
 
 def write_table(rows: Iterable[Mapping[str, Any]], path: str | Path) -> None:

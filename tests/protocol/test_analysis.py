@@ -1,4 +1,4 @@
-"""Persistent homology of a real run file: RunFile.analyse_ph and `granfail analyse`."""
+"""Persistent homology of a real run file: granfail.analysis.analyse_run_file and `granfail analyse`."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import h5py
 import numpy as np
 import pytest
 
+from granfail.analysis import analyse_run_file
 from granfail.cli import main
 from granfail.ph import diagrams
 from granfail.network import ContactNetwork
@@ -20,7 +21,7 @@ def test_run_file_ph_series_round_trip(small_run, tmp_path):
     shutil.copy(path, copy)
     rf = RunFile(copy)
     info = rf.snapshot_info()
-    table = rf.analyse_ph(csv=tmp_path / "ph.csv", workers=1)
+    table = analyse_run_file(rf, csv=tmp_path / "ph.csv", workers=1)
     assert len(table) == len(info) >= 3
     np.testing.assert_array_equal(table["F_p"], [i["F_p"] for i in info])
     # the last row agrees with a direct computation on the last snapshot

@@ -113,7 +113,7 @@ def test_fork_from_the_command_line(small_run, tmp_path, capsys):
 @pytest.mark.parametrize("argv, message", [
     (["--set", "scene.youngs_scale=0.5"], "a fork cannot change 'scene.youngs_scale'"),
     (["--set", "fill.mass_flow_rate=2"], "a fork cannot change 'fill.mass_flow_rate'"),
-    (["--set", "pull.rate=-1"], "pull.rate = -1 must be > 0"),
+    (["--set", "pull.rate=-1"], "pull.rate = -1 must be >= 0.001"),
     (["--set", "pull.rate"], "must look like section.key=value"),
 ])
 def test_fork_command_line_refuses_before_any_work(small_run, tmp_path, capsys, argv, message):

@@ -24,6 +24,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .. import config as _config
+from .. import runlock
 from ..errors import ConfigError
 from ..measures import (SAMPLE_FIELDS, BrokenContactWindow, contact_pairs, force_maps, packing_report,
                         sample_snapshot, stress_state)
@@ -52,6 +53,8 @@ FORK_SECTIONS = ("pull", "output")
 #: is pulled (the time step is measured against the packing's own, see docs/protocol.md).
 FORK_KEYS = ("simulation.dt", "simulation.threads", "simulation.chunk_steps", "simulation.stability",
              "simulation.max_rayleigh_fraction")
+#: Shortest wall time between two checkpoints taken for the interval (s).
+MIN_CHECKPOINT_S = 2.0
 #: Test hook: kill the process (SIGKILL) right after this many checkpoints of one process.
 KILL_ENV = "GRANFAIL_KILL_AFTER_CHECKPOINT"
 
@@ -88,6 +91,7 @@ class PulloutRun:
         self._wall0 = _time.perf_counter()
         self._wall_base = float(state.get("wall_s", 0.0))
         self._last_ckpt = self._wall0
+        self._snapshot_since_ckpt = False
         self._n_ckpt = 0
 
     # ------------------------------------------------------------------------------ creation
@@ -105,9 +109,21 @@ class PulloutRun:
         cfg = _config.validate(cfg)
         plan = make_plan(cfg, backend)
         out_dir = Path(out_dir)
-        if (out_dir / RUN_FILE).exists() and not overwrite:
-            raise ConfigError(f"{str(out_dir / RUN_FILE)!r} already exists: resume it (granfail resume), "
-                              "choose another output folder, or overwrite it (--force)")
+        path = out_dir / RUN_FILE
+        _check_out_dir(out_dir)
+        # The lock first, then the test: two runs started together cannot both pass it.
+        runlock.acquire(path, "granfail run")
+        try:
+            if path.exists() and not overwrite:
+                raise ConfigError(f"{str(path)!r} already exists: resume it (granfail resume), "
+                                  "choose another output folder, or overwrite it (--force)")
+            return cls._start(cfg, plan, out_dir, progress)
+        except BaseException:
+            runlock.release(path)
+            raise
+
+    @classmethod
+    def _start(cls, cfg: Mapping[str, Any], plan: Plan, out_dir: Path, progress: bool | None) -> "PulloutRun":
         rng = np.random.default_rng(np.random.SeedSequence(cfg["seed"]))
         g = plan.geometry
         r_b = 0.5 * g.bead_diameter
@@ -143,15 +159,32 @@ class PulloutRun:
         ``checkpoint_wall_s`` replaces the run's checkpoint interval from here on (it changes
         when the state is saved, never the result).
         """
+        runlock.acquire(path, "granfail resume")
+        try:
+            return cls._resume(path, backend, progress, checkpoint_wall_s)
+        except BaseException:
+            runlock.release(path)
+            raise
+
+    @classmethod
+    def _resume(cls, path: str | Path, backend: str | None, progress: bool | None,
+                checkpoint_wall_s: float | None) -> "PulloutRun":
         rf = RunFile(path)
         if rf.finished:
             raise ConfigError(f"run file {str(path)!r} holds a finished run; nothing to resume")
         cfg = _config.validate(rf.config)
         if checkpoint_wall_s is not None:
             cfg = _config.merge(cfg, {"output": {"checkpoint_wall_s": checkpoint_wall_s}})
-        plan = make_plan(cfg, backend or rf.backend)
         writer = RunFileWriter(path, cfg["output"]["compression"])
         ckpt = writer.read_checkpoint()
+        # The state in the checkpoint is one backend's: a plain resume continues with it.
+        written_by = str(ckpt["sim_state"].get("backend", rf.backend))
+        if backend is None:
+            backend = written_by
+        elif backend != written_by:
+            raise ConfigError(f"the last checkpoint of {str(path)!r} holds a {written_by!r} state; resume it with "
+                              f"--backend {written_by} (not {backend!r})")
+        plan = make_plan(cfg, backend)
         writer.truncate_to_checkpoint(ckpt)
         p = ckpt["protocol"]
         scene = scene_from_checkpoint(ckpt)
@@ -195,6 +228,21 @@ class PulloutRun:
         cfg = _config.merge(_config.validate(rf.config), _config.nest(dict(overrides)), "fork")
         _config.check_feasible(cfg)
         plan = make_plan(cfg, rf.backend)
+        target = Path(out_dir) / RUN_FILE
+        if target.resolve() == Path(source).resolve():
+            raise ConfigError(f"the fork's output {str(target)!r} is its source; choose another folder")
+        _check_out_dir(Path(out_dir))
+        runlock.acquire(target, "granfail fork")
+        try:
+            return cls._fork(rf, cfg, plan, out_dir, progress)
+        except BaseException:
+            runlock.release(target)
+            raise
+
+    @classmethod
+    def _fork(cls, rf: RunFile, cfg: dict[str, Any], plan: Plan, out_dir: str | Path,
+              progress: bool | None) -> "PulloutRun":
+        source = rf.path
         ckpt = RunFileWriter(source).read_checkpoint(PULL_START)
         scene = scene_from_checkpoint(ckpt)
         sim = Simulator.create(plan.backend, scene, plan.options)
@@ -234,6 +282,12 @@ class PulloutRun:
     # ---------------------------------------------------------------------------------- loop
     def run(self) -> dict[str, Any]:
         """Run to the end; returns the summary (also written as summary.json)."""
+        try:
+            return self._run()
+        finally:
+            runlock.release(self.path)
+
+    def _run(self) -> dict[str, Any]:
         handlers = {"fill": self._fill_block, "settle": self._settle_block, "relax": self._relax_block,
                     "pull": self._pull_block}
         try:
@@ -245,7 +299,7 @@ class PulloutRun:
                 changed = self.state["phase"] != phase
                 if changed:
                     self._close_bar()
-                if changed or _time.perf_counter() - self._last_ckpt >= self.plan.config["output"]["checkpoint_wall_s"]:
+                if changed or self._checkpoint_due():
                     self.checkpoint()
         finally:
             self._close_bar()
@@ -390,6 +444,7 @@ class PulloutRun:
         every = self._oc("snapshot_every_force") * f0
         if every > 0 and fp >= st["next_snapshot_force"]:
             self._snaps.append((snap, {"phase": "pull", "F_p": fp}))
+            self._snapshot_since_ckpt = True
             st["next_snapshot_force"] = (math.floor(fp / every) + 1) * every
         else:
             self._maybe_step_snapshot(snap)
@@ -533,6 +588,21 @@ class PulloutRun:
             self._bar.close()
             self._bar = None
 
+    def _checkpoint_due(self) -> bool:
+        """At every pull snapshot, and at an interval that grows with this process's age.
+
+        The interval is a quarter of the wall time this process has run (at least
+        :data:`MIN_CHECKPOINT_S`, at most ``output.checkpoint_wall_s``): a process that is killed
+        soon after it started has still checkpointed, so a run resumed again and again always
+        moves forward, and a long quiet run writes rarely.
+        """
+        if self._snapshot_since_ckpt:
+            return True
+        now = _time.perf_counter()
+        interval = min(self.plan.config["output"]["checkpoint_wall_s"],
+                       max(MIN_CHECKPOINT_S, 0.25 * (now - self._wall0)))
+        return now - self._last_ckpt >= interval
+
     def wall_seconds(self) -> float:
         return self._wall_base + (_time.perf_counter() - self._wall0)
 
@@ -558,6 +628,7 @@ class PulloutRun:
                                        "scene_toml": frame},
                            keep_as=PULL_START if self.state["phase"] == "pull" else None)
         self._last_ckpt = _time.perf_counter()
+        self._snapshot_since_ckpt = False
         self._n_ckpt += 1
         kill_after = os.environ.get(KILL_ENV)
         if kill_after and self._n_ckpt >= int(kill_after):
@@ -599,6 +670,21 @@ class PulloutRun:
             "warnings": ev.get("warnings", []),
             "run_file": str(self.path),
         }
+
+
+def _check_out_dir(out_dir: Path) -> None:
+    """Refuse an output folder that cannot hold a run file, before anything is written."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ConfigError(f"output folder {str(out_dir)!r} exists and is not a folder")
+    target = out_dir / RUN_FILE
+    if target.exists() and not target.is_file():
+        raise ConfigError(f"{str(target)!r} exists and is not a file; choose another output folder")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"cannot create the output folder {str(out_dir)!r}: {exc.strerror or exc}") from None
+    if not os.access(out_dir, os.W_OK | os.X_OK):
+        raise ConfigError(f"output folder {str(out_dir)!r} is not writable")
 
 
 def check_fork_keys(overrides: Mapping[str, Any]) -> None:

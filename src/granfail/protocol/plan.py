@@ -66,6 +66,30 @@ class Plan:
                 "bead_density": scenes.BEAD_DENSITY, "g": self.g}
 
 
+def _check_blocks(cfg: Mapping[str, Any], dt: float, tu: float) -> None:
+    """Derived step counts within sane bounds, each error naming the key that makes it."""
+    from ..config import MAX_PACKING_FRACTION, MAX_PLANNED_STEPS
+
+    fill, out, pull = cfg["fill"], cfg["output"], cfg["pull"]
+    if fill["batch_interval"] < dt:
+        raise ConfigError(f"fill.batch_interval = {fill['batch_interval']!r} s is shorter than one time step "
+                          f"(dt = {dt:.3g} s)")
+    if fill["batch_interval"] > fill["max_time"]:
+        raise ConfigError(f"fill.batch_interval = {fill['batch_interval']!r} s is longer than fill.max_time = "
+                          f"{fill['max_time']!r} s: no second batch would ever be poured")
+    if out["sample_interval"] * tu < dt:
+        raise ConfigError(f"output.sample_interval = {out['sample_interval']!r} time units ({out['sample_interval'] * tu:.3g}"
+                          f" s) is shorter than one time step (dt = {dt:.3g} s)")
+    # Time to reach pull.max_force, with F_0 at the densest packing (an upper bound on F_0).
+    d_i = scenes.INTRUDER_DIAMETER
+    f0 = scenes.BEAD_DENSITY * MAX_PACKING_FRACTION * 9.81 * math.pi * d_i ** 3 / 4.0
+    steps = pull["max_force"] * f0 / pull["rate"] / dt
+    if steps > MAX_PLANNED_STEPS:
+        raise ConfigError(f"pull.rate = {pull['rate']!r} N/s would take up to {steps:.2g} steps (dt = {dt:.3g} s) to "
+                          f"reach pull.max_force = {pull['max_force']!r} F_0; at most {MAX_PLANNED_STEPS:.0e} steps: "
+                          "raise pull.rate or lower pull.max_force")
+
+
 def make_plan(cfg: Mapping[str, Any], backend: str | None = None) -> Plan:
     """Derive the :class:`Plan` of a validated config; raises ConfigError/StabilityError early."""
     backend = backend or cfg["backend"]
@@ -103,9 +127,13 @@ def make_plan(cfg: Mapping[str, Any], backend: str | None = None) -> Plan:
     report = stability_report(probe, options)
     problems = report.problems(options)
     if problems and options.stability == "error":
+        origin = (f"simulation.dt = 'auto' = simulation.dt_reference / sqrt(scene.youngs_scale) = "
+                  f"{sim['dt_reference']:g} / sqrt({sc['youngs_scale']:g}): lower simulation.dt_reference, raise "
+                  "scene.youngs_scale, give simulation.dt" if sim["dt"] == "auto" else "lower simulation.dt")
         raise StabilityError("time step above the stable limit: " + "; ".join(problems) +
-                             " (lower simulation.dt, or set simulation.stability = 'warn')")
+                             f" ({origin}, or set simulation.stability = 'warn')")
     tu = time_unit(geom.intruder_diameter, g)
+    _check_blocks(cfg, float(dt), tu)
     fill_block = max(1, int(round(fill["batch_interval"] / dt)))
     sample_block = max(1, int(round(cfg["output"]["sample_interval"] * tu / dt)))
     bead_mass = scenes.BEAD_DENSITY * math.pi / 6.0 * geom.bead_diameter ** 3

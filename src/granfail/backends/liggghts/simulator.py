@@ -31,7 +31,7 @@ import numpy as np
 
 from ...errors import ConfigError
 from ...scene import Bodies, ExternalForce, Scene
-from ...simulator import Simulator, SimulatorOptions
+from ...simulator import Simulator, SimulatorOptions, body_indices
 from ...snapshot import Snapshot
 from . import frames as fr
 from . import script
@@ -350,15 +350,9 @@ class LiggghtsSimulator(Simulator):
             raise ConfigError(f"external force on body {forces[0].body!r}, but the state has no bodies")
 
     def remove_bodies(self, indices: np.ndarray) -> None:
-        idx = np.asarray(indices)
+        idx = body_indices(indices, self.n_bodies)
         if idx.size == 0:
             return
-        if idx.dtype.kind not in "iu":
-            raise ConfigError(f"body indices must be integers, got dtype {idx.dtype}")
-        idx = np.unique(idx.astype(np.int64))
-        if idx[0] < 0 or idx[-1] >= self.n_bodies:
-            bad = idx[0] if idx[0] < 0 else idx[-1]
-            raise ConfigError(f"body index {int(bad)} is outside 0..{self.n_bodies - 1}")
         ids = self._ids[idx]
         cmds = []
         for start in range(0, len(ids), 200):  # keep input lines short

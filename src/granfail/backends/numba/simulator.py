@@ -12,7 +12,7 @@ from ...errors import ConfigError, NumericalBlowUpError
 from ...physics import (INERTIA_FACTOR, SQRT_FIVE_SIXTHS, damping_beta, effective_shear_modulus,
                         effective_youngs_modulus)
 from ...scene import Bodies, CylinderWall, ExternalForce, PlaneWall, Scene
-from ...simulator import Simulator, SimulatorOptions
+from ...simulator import Simulator, SimulatorOptions, body_indices
 from ...snapshot import ContactSet, Snapshot
 from . import kernels as K
 
@@ -411,10 +411,8 @@ class NumbaSimulator(Simulator):
 
     def remove_bodies(self, indices: np.ndarray) -> None:
         """Delete bodies; the others keep their order, their contact history is kept."""
-        idx = np.unique(np.asarray(indices, dtype=np.int64))
         n = self.n_bodies
-        if idx.size and (idx[0] < 0 or idx[-1] >= n):
-            raise ConfigError(f"body index {int(idx[0] if idx[0] < 0 else idx[-1])} is outside 0..{n - 1}")
+        idx = body_indices(indices, n)
         keep = np.ones(n, bool)
         keep[idx] = False
         new_index = np.cumsum(keep) - 1
