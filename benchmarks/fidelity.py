@@ -64,7 +64,10 @@ PREPS: dict[str, dict[str, Any]] = {
 REFERENCE_PREP = "hold"
 #: Every packing run pulls at this rate (cheap); slower pulls are forks of its packing.
 PACK_RATE = 40.0
-COMMON = {"pull.out_rise": 0.5, "simulation.threads": 1, "output.snapshot_every_force": 1.0,
+#: After escape (F_pf is measured) the intruder is followed 0.1 D_i further only: the way out
+#: costs as many steps as a fast pull and measures nothing here.
+OUT_RISE = 0.1
+COMMON = {"pull.out_rise": OUT_RISE, "simulation.threads": 1, "output.snapshot_every_force": 1.0,
           "output.map_forces": [0.0, 10.0, 20.0, 30.0], "output.checkpoint_wall_s": 60.0}
 #: beta_0 total persistence is compared at this pull force (F_0), below every failure force seen.
 TP_AT_FORCE = 10.0
@@ -112,7 +115,7 @@ def fork(source: Variant, rate: float, dt: float | None = None, group: str = "fo
     """
     dt = source.dt if dt is None else dt
     name = f"{source.name}__r{_fmt(rate)}_dt{_fmt(dt)}"
-    over: dict[str, Any] = {"pull.rate": rate}
+    over: dict[str, Any] = {"pull.rate": rate, "pull.out_rise": OUT_RISE}
     if dt != source.dt:
         over["simulation.dt"] = dt
         if dt > source.dt:
@@ -133,16 +136,17 @@ def plan() -> list[Variant]:
     # 1. The pull's time step at full stiffness: same packing, 40 N/s, 1e-6 and 2e-6 s.
     for s in (0, 1):
         out += [ref[s], fork(ref[s], PACK_RATE, 1e-6, "dt"), fork(ref[s], PACK_RATE, 2e-6, "dt")]
-    # 2. The rate alone (10 N/s) and the time step again at 10 N/s.
-    out += [fork(ref[0], 10.0, 2e-6, "rate"), fork(ref[1], 10.0, 2e-6, "rate"), fork(ref[0], 10.0, None, "dt")]
-    # 3. The presets as they are (moduli / 333) and softened moduli, each a new packing.
-    out += [demo_now[0], demo_now[1], y10[0]]
-    # 4. The reference pull (1 N/s; at 2e-6 s until the 5e-7 s pulls have finished).
-    out += [fork(ref[0], 1.0, 2e-6, "reference")]
+    # 2. The rate alone (10 N/s).
+    out += [fork(ref[0], 10.0, 2e-6, "rate"), fork(ref[1], 10.0, 2e-6, "rate")]
+    # 3. The presets as they are (moduli / 333), softened moduli, full stiffness at dt 1e-6 for
+    #    the whole run: each a new packing.
+    out += [demo_now[0], demo_now[1], y10[0], quick[0], fork(quick[0], 10.0, None, "prep_dt")]
+    # 4. The time step at 10 N/s, then the reference pull (1 N/s; at 2e-6 s until the 5e-7 s
+    #    pulls have finished: about 1e7 steps each).
+    out += [fork(ref[0], 10.0, None, "dt"), fork(y10[0], 10.0, None, "youngs"),
+            fork(demo_now[0], 10.0, None, "demo_preset"), fork(ref[0], 1.0, 2e-6, "reference")]
     # 5. Candidates for the presets, the seed spread, the rate and the preparation alone.
-    out += [quick[0], fork(quick[0], 10.0, None, "prep_dt"), y10[1], fork(y10[0], 10.0, None, "youngs"),
-            fork(demo_now[0], 10.0, None, "demo_preset"), fork(ref[1], 1.0, 2e-6, "reference"),
-            fork(ref[1], 10.0, None, "dt")]
+    out += [y10[1], fork(ref[1], 1.0, 2e-6, "reference"), fork(ref[1], 10.0, None, "dt")]
     for s in (0, 1):
         out += [fork(ref[s], 5.0, 2e-6, "rate"), pack("free", 1.0, s, group="prep")]
     for s in range(1, 5):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import h5py
 import numpy as np
 import pytest
@@ -115,3 +117,72 @@ def test_reader_rejects_other_files(tmp_path):
     w = _writer(tmp_path)
     with pytest.raises(ConfigError, match="no checkpoint"):
         w.read_checkpoint()
+
+
+def test_many_checkpoints_reuse_the_same_space(tmp_path):
+    # Two slots written in turn in place: after the first two checkpoints the file does not grow
+    # at all, however many follow (each replaced group used to leave about 10 KB behind).
+    rng = np.random.default_rng(3)
+    w = _writer(tmp_path)
+    state = _state(rng)
+    for k in range(2):
+        w.commit(checkpoint={"sim_state": state, "protocol": {"phase": "pull", "time": 0.1 * k, "step": k},
+                             "scene_toml": "x"}, events={"k": k, "warnings": ["w" * 3000]})
+    size = w.path.stat().st_size
+    for k in range(2, 300):
+        state["x"] = rng.random(state["x"].shape)
+        # the events are rewritten at every commit too, and grow a little as the run goes
+        w.commit(checkpoint={"sim_state": state, "protocol": {"phase": "pull", "time": 0.1 * k, "step": k},
+                             "scene_toml": "x"}, events={"k": k, "warnings": ["w" * (3000 + k)]})
+    assert w.path.stat().st_size - size < 16 * 1024
+    assert RunFile(w.path).events["k"] == 299
+    got = w.read_checkpoint()
+    assert got["protocol"]["step"] == 299 and np.array_equal(got["sim_state"]["x"], state["x"])
+
+
+def test_an_interrupted_checkpoint_leaves_the_last_one(tmp_path, monkeypatch):
+    from granfail import checkpoints
+
+    rng = np.random.default_rng(4)
+    w = _writer(tmp_path)
+    state = _state(rng)
+    w.commit(checkpoint={"sim_state": state, "protocol": {"phase": "fill", "time": 0.0, "step": 7},
+                         "scene_toml": "x"})
+    real = checkpoints.pack
+
+    def half_written(ck):
+        blob = real(ck)
+        return blob[: blob.size // 2]   # the slot gets half a checkpoint ...
+
+    monkeypatch.setattr(checkpoints, "pack", half_written)
+
+    def die(*a, **k):                  # ... and the process dies before switching slots
+        raise KeyboardInterrupt
+
+    with h5py.File(w.path, "a") as f:
+        monkeypatch.setattr(f.attrs.__class__, "modify", die)
+        with pytest.raises(KeyboardInterrupt):
+            checkpoints.write(f, {"sim_state": state, "protocol": {"step": 8}, "scene_toml": "x"})
+    monkeypatch.undo()
+    assert w.read_checkpoint()["protocol"]["step"] == 7
+
+
+def test_checkpoints_of_the_older_layout_are_still_read(tmp_path):
+    rng = np.random.default_rng(5)
+    w = _writer(tmp_path)
+    state = _state(rng)
+    with h5py.File(w.path, "a") as f:
+        g = f.create_group("checkpoint")
+        write_tree(g.create_group("sim_state"), state)
+        write_tree(g.create_group("arrays"), {"keys": np.arange(3)})
+        g.attrs.update({"protocol_json": json.dumps({"phase": "relax", "time": 0.5, "step": 50}), "scene_toml": "s",
+                        "series_rows": 0, "n_snapshots": 0, "n_maps": 0})
+    rf = RunFile(w.path)
+    assert rf.has_checkpoint and rf.checkpoint_info() == {"phase": "relax", "time": 0.5, "step": 50}
+    got = w.read_checkpoint()
+    assert np.array_equal(got["sim_state"]["x"], state["x"]) and np.array_equal(got["arrays"]["keys"], np.arange(3))
+    # the next checkpoint supersedes it in the new layout
+    w.commit(checkpoint={"sim_state": state, "protocol": {"phase": "pull", "time": 0.6, "step": 60}, "scene_toml": "s"})
+    assert RunFile(w.path).checkpoint_info()["step"] == 60
+    with h5py.File(w.path, "r") as f:
+        assert "checkpoint" not in f

@@ -8,7 +8,8 @@ The layout is documented in ``docs/run-file.md``. In short::
     /snapshots/sNNNNNN      one group per snapshot: bodies, contacts, wall contacts, wall forces
     /maps/mNNN              (r, z) force maps at chosen pull forces
     /checkpoint             simulator state + protocol state, replaced at every checkpoint
-    /events, /summary       attrs ``json`` holding the run's events and its summary
+    /events                 dataset ``json`` (UTF-8 bytes) holding the run's events
+    /summary                attr ``json`` holding its summary
 
 Writes happen in :meth:`RunFileWriter.commit`, which opens the file, appends everything pending
 since the last commit, replaces the checkpoint and closes the file again. A run killed between
@@ -30,11 +31,12 @@ from typing import Any, Callable, Iterable, Mapping
 import h5py
 import numpy as np
 
+from . import checkpoints
 from .errors import ConfigError
 from .snapshot import ContactSet, Snapshot
 
 FORMAT = "granfail-run"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 _JSON_PREFIX = "json:"
 
 
@@ -219,6 +221,28 @@ def _open_append(path: Path, attempts: int = 40, wait: float = 0.25) -> h5py.Fil
     raise AssertionError("unreachable")
 
 
+def _write_json_in_place(group: h5py.Group, text: str) -> None:
+    """JSON that is replaced at every commit (the events), kept in a resizable byte dataset
+    ``json`` overwritten in place: rewriting an attribute leaves its old bytes behind (the run
+    file grew by kilobytes per checkpoint that way)."""
+    data = np.frombuffer(text.encode(), np.uint8)
+    ds = group.get("json")
+    if ds is None:
+        ds = group.create_dataset("json", shape=(data.size,), maxshape=(None,), dtype=np.uint8, chunks=(4096,))
+    else:
+        ds.resize((data.size,))
+    ds[...] = data
+    if "json" in group.attrs:
+        del group.attrs["json"]  # the older layout's copy
+
+
+def _read_json(group: h5py.Group) -> Any:
+    ds = group.get("json")
+    if isinstance(ds, h5py.Dataset):
+        return json.loads(ds[()].tobytes().decode())
+    return json.loads(group.attrs["json"])
+
+
 # ----------------------------------------------------------------------------------- writer
 class RunFileWriter:
     """Appends to a run file; every :meth:`commit` opens, writes and closes it.
@@ -251,7 +275,7 @@ class RunFileWriter:
                 raw.create_dataset(name, shape=(0,), maxshape=(None,), dtype="f8", chunks=(4096,))
             f.create_group("snapshots")
             f.create_group("maps")
-            f.create_group("events").attrs["json"] = dumps({})
+            _write_json_in_place(f.create_group("events"), dumps({}))
 
     def commit(self, *, rows: list[Mapping[str, float]] = (), snapshots: list[tuple[Snapshot, dict]] = (),
                maps: list[tuple[dict[str, np.ndarray], dict]] = (), events: Mapping[str, Any] | None = None,
@@ -281,25 +305,12 @@ class RunFileWriter:
                 write_tree(g, arrays, self.compression)
                 g.attrs.update(attrs)
             if events is not None:
-                f["events"].attrs["json"] = dumps(dict(events))
+                _write_json_in_place(f["events"], dumps(dict(events)))
             if checkpoint is not None:
-                # Write the new checkpoint next to the old one and swap, so that an interrupted
-                # write never leaves the file without a usable checkpoint.
-                if "checkpoint_new" in f:
-                    del f["checkpoint_new"]
-                g = f.create_group("checkpoint_new")
-                write_tree(g.create_group("sim_state"), checkpoint["sim_state"])
-                write_tree(g.create_group("arrays"), checkpoint.get("arrays", {}))
-                g.attrs["protocol_json"] = dumps(checkpoint["protocol"])
-                g.attrs["scene_toml"] = checkpoint["scene_toml"]
-                g.attrs["series_rows"] = raw[next(iter(raw))].shape[0] if len(raw) else 0
-                g.attrs["n_snapshots"] = len(snaps)
-                g.attrs["n_maps"] = len(mgroup)
-                if "checkpoint" in f:
-                    del f["checkpoint"]
-                f.move("checkpoint_new", "checkpoint")
-                if keep_as is not None and keep_as not in f:
-                    f.copy("checkpoint", keep_as)
+                checkpoints.write(f, {"sim_state": checkpoint["sim_state"], "arrays": checkpoint.get("arrays", {}),
+                                      "protocol": checkpoint["protocol"], "scene_toml": checkpoint["scene_toml"],
+                                      "series_rows": raw[next(iter(raw))].shape[0] if len(raw) else 0,
+                                      "n_snapshots": len(snaps), "n_maps": len(mgroup)}, keep_as=keep_as)
             if summary is not None:
                 g = f.require_group("summary")
                 g.attrs["json"] = dumps(dict(summary))
@@ -307,17 +318,11 @@ class RunFileWriter:
 
     def read_checkpoint(self, name: str = "checkpoint") -> dict[str, Any]:
         """A checkpoint (the last one by default): ``sim_state``, ``protocol``, ``arrays``, ``scene_toml``, counts."""
-        def read(f: h5py.File) -> dict[str, Any]:
-            if name not in f:
-                what = "checkpoint to resume from" if name == "checkpoint" else f"{name!r} checkpoint"
-                raise ConfigError(f"run file {str(self.path)!r} has no {what}")
-            g = f[name]
-            return {"sim_state": read_tree(g["sim_state"]), "arrays": read_tree(g["arrays"]),
-                    "protocol": json.loads(g.attrs["protocol_json"]), "scene_toml": str(g.attrs["scene_toml"]),
-                    "series_rows": int(g.attrs["series_rows"]), "n_snapshots": int(g.attrs["n_snapshots"]),
-                    "n_maps": int(g.attrs["n_maps"])}
-
-        return read_file(self.path, read)
+        ckpt = read_file(self.path, lambda f: checkpoints.read(f, name))
+        if ckpt is None:
+            what = "checkpoint to resume from" if name == "checkpoint" else f"{name!r} checkpoint"
+            raise ConfigError(f"run file {str(self.path)!r} has no {what}")
+        return ckpt
 
     def truncate_to_checkpoint(self, ckpt: Mapping[str, Any]) -> None:
         """Drop rows, snapshots and maps written after the checkpoint ``ckpt``."""
@@ -353,7 +358,7 @@ class RunFile:
             if writer is not None:
                 raise runlock.RunFileBusyError(f"run file {str(self.path)!r} is being created by "
                                                f"{runlock.describe(writer)}; try again")
-            raise ConfigError(f"{str(self.path)!r} is not an HDF5 file (not a granfail run file)")
+            raise ConfigError(f"{str(self.path)!r} is not a readable HDF5 file (not a granfail run file)")
         self.attrs = self._read(lambda f: {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()})
         fmt = self.attrs.get("format")
         if fmt != FORMAT:
@@ -395,7 +400,7 @@ class RunFile:
         return Scene.from_dict(tomllib.loads(self.attrs["scene_toml"]))
 
     def _json_attr(self, group: str) -> dict[str, Any] | None:
-        return self._read(lambda f: json.loads(f[group].attrs["json"]) if group in f else None)
+        return self._read(lambda f: _read_json(f[group]) if group in f else None)
 
     @property
     def events(self) -> dict[str, Any]:
@@ -413,13 +418,14 @@ class RunFile:
 
     @property
     def has_checkpoint(self) -> bool:
-        return self._read(lambda f: "checkpoint" in f)
+        return self._read(checkpoints.exists)
 
     def checkpoint_info(self) -> dict[str, Any] | None:
         """Phase, time and step of the last checkpoint (None without one)."""
-        p = self._read(lambda f: json.loads(f["checkpoint"].attrs["protocol_json"]) if "checkpoint" in f else None)
-        if p is None:
+        ckpt = self._read(checkpoints.read)
+        if ckpt is None:
             return None
+        p = ckpt["protocol"]
         return {"phase": p["phase"], "time": p["time"], "step": p["step"]}
 
     # data

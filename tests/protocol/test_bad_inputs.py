@@ -35,7 +35,7 @@ def _refused(capsys, argv, message):
     err = capsys.readouterr().err
     assert rc == 2, err
     lines = [line for line in err.splitlines() if line.strip()]
-    assert lines and lines[-1].startswith("granfail: error: ") and message in lines[-1], err
+    assert len(lines) == 1 and lines[0].startswith("granfail: error: ") and message in lines[0], err
     assert "Traceback" not in err
     return lines[-1]
 
@@ -118,6 +118,60 @@ def test_two_runs_started_together_do_not_share_a_file(tmp_path):
     assert rf.finished
     t = rf.series["time"]
     assert np.all(np.diff(t) > 0)  # one run's rows, time never going back
+
+
+@needs_numba
+def test_resume_while_the_run_is_paused_is_refused(tmp_path):
+    # A paused run keeps its lock: a resume meanwhile is refused (naming the process), and the
+    # run, continued, ends alone in its file with time never going back.
+    import signal
+
+    out = tmp_path / "p"
+    cfg = _small_toml(tmp_path, **{"output.checkpoint_wall_s": 0.5})
+    run = subprocess.Popen([sys.executable, "-m", "granfail.cli", "run", str(cfg), "--out", str(out), "--no-progress"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    path = out / "run.h5"
+    try:
+        deadline = time.time() + 300
+        while time.time() < deadline:
+            try:
+                if path.exists() and RunFile(path).has_checkpoint and (RunFile(path).checkpoint_info() or {}).get(
+                        "phase") in ("settle", "relax", "pull"):
+                    break
+            except ConfigError:
+                pass
+            time.sleep(0.2)
+        run.send_signal(signal.SIGSTOP)
+        time.sleep(0.5)
+        again = subprocess.run([sys.executable, "-m", "granfail.cli", "resume", str(path), "--no-progress"],
+                               capture_output=True, text=True, timeout=120)
+        assert again.returncode == 2 and f"is in use by process {run.pid}" in again.stderr, again.stderr
+    finally:
+        run.send_signal(signal.SIGCONT)
+    run.communicate(timeout=600)
+    assert run.returncode == 0
+    rf = RunFile(path)
+    assert rf.finished and np.all(np.diff(rf.series["time"]) > 0)
+
+
+@needs_numba
+def test_reading_a_run_while_it_is_written(tmp_path):
+    # `granfail info` polled during a run: every answer is the file's state or a clear
+    # "being written, try again", never a traceback.
+    out = tmp_path / "w"
+    cfg = _small_toml(tmp_path, **{"output.checkpoint_wall_s": 0.2})
+    run = subprocess.Popen([sys.executable, "-m", "granfail.cli", "run", str(cfg), "--out", str(out), "--no-progress"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    answers = []
+    while run.poll() is None:
+        if (out / "run.h5").exists():
+            p = subprocess.run([sys.executable, "-m", "granfail.cli", "info", str(out / "run.h5"), "--json"],
+                               capture_output=True, text=True, timeout=60)
+            assert "Traceback" not in p.stderr, p.stderr
+            assert p.returncode == 0 or (p.returncode == 2 and "try again" in p.stderr), p.stderr
+            answers.append(p.returncode)
+        time.sleep(0.05)
+    assert run.returncode == 0 and answers
 
 
 def test_sweep_reuses_a_point_only_when_its_whole_config_matches(small_run, tmp_path, capsys):
@@ -354,7 +408,7 @@ def test_analyse_refuses_bad_thresholds_and_workers(run_copy, capsys):
 def test_info_on_what_is_not_a_run_file(tmp_path, capsys):
     txt = tmp_path / "notes.h5"
     txt.write_text("hello")
-    _refused(capsys, ["info", str(txt)], "is not an HDF5 file")
+    _refused(capsys, ["info", str(txt)], "is not a readable HDF5 file")
     _refused(capsys, ["info", str(tmp_path)], "is not a file")
     _refused(capsys, ["info", str(tmp_path / "none.h5")], "does not exist")
 
