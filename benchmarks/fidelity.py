@@ -18,6 +18,10 @@ its own ``granfail`` process (one thread each; log in ``<runs>/<name>.log``). Wh
 finished is measured and written to ``benchmarks/results/fidelity.json`` (one record per run),
 ``fidelity.md`` (the table) and ``fidelity.png`` (deviation against cost), every time a run ends.
 
+Finished packings (full runs) are also kept small in ``benchmarks/data/fidelity/`` (``--export``):
+on a machine without the run folder they are copied in, so the slow pulls fork from them
+without paying for the fill again.
+
 Usage::
 
     python benchmarks/fidelity.py --list                      # the plan and what is done
@@ -167,8 +171,55 @@ def plan() -> list[Variant]:
 
 
 # ------------------------------------------------------------------------------ running
+#: Finished packings kept in the repository, small: their run file without the snapshots (but
+#: the one the force-network measure uses) and without the last checkpoint; the pull_start
+#: checkpoint is kept, so a fresh machine forks the slow pulls without paying for the fill.
+PACKINGS = HERE / "data" / "fidelity"
+
+
 def _run_file(runs: Path, v: Variant) -> Path:
     return runs / v.name / "run.h5"
+
+
+def export_packing(run_file: Path, out: Path) -> Path:
+    """A finished packing's run file, small enough to commit (see :data:`PACKINGS`)."""
+    import h5py
+
+    from granfail.runfile import RunFile
+
+    rf = RunFile(run_file)
+    f0 = rf.summary["F0_N"]
+    info = [(i["name"], i) for i in rf.snapshot_info()]
+    keep = {n for n, i in info if i.get("phase") == "relaxed"}
+    pulls = [(n, i) for n, i in info if i.get("phase") == "pull"]
+    if pulls:
+        keep.add(min(pulls, key=lambda ni: abs(ni[1]["F_p"] / f0 - TP_AT_FORCE))[0])
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with h5py.File(run_file, "r", locking=False) as src, h5py.File(out, "w") as dst:
+        for k, v in src.attrs.items():
+            if k != "checkpoint_slot":
+                dst.attrs[k] = v
+        for name in ("series", "events", "summary", "pull_start", "maps"):
+            if name in src:
+                src.copy(src[name], dst, name)
+        snaps = dst.create_group("snapshots")
+        for n in sorted(keep):
+            src.copy(src["snapshots"][n], snaps, n)
+    return out
+
+
+def import_packings(runs: Path, variants: list[Variant]) -> list[str]:
+    """Copy the committed packings into ``runs`` where their runs are missing."""
+    import shutil
+
+    done = []
+    for v in variants:
+        src = PACKINGS / f"{v.name}.h5"
+        if v.source is None and src.exists() and not _run_file(runs, v).exists():
+            _run_file(runs, v).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy(src, _run_file(runs, v))
+            done.append(v.name)
+    return done
 
 
 def _state(runs: Path, v: Variant) -> str:
@@ -410,6 +461,51 @@ def plot(records: list[dict[str, Any]], path: Path) -> None:
     plt.close(fig)
 
 
+def _mean(rs: list[dict[str, Any]], key: str) -> float:
+    vals = [r[key] for r in rs if r.get(key) is not None]
+    return float(np.mean(vals)) if vals else math.nan
+
+
+def _spread(rs: list[dict[str, Any]], key: str) -> str:
+    vals = [r[key] for r in rs if r.get(key) is not None]
+    return f"{min(vals):.1f}-{max(vals):.1f}" if len(vals) > 1 else (f"{vals[0]:.1f}" if vals else "-")
+
+
+def preset_fidelity(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """What ``granfail config --preset NAME`` says about each preset, from the finished records."""
+    ref, basis = _reference(records)
+    stiff = [r for r in records if r["group"] == "packing" and r["youngs_scale"] == 1.0 and r["dt"] == FULL_DT]
+    demo = [r for r in records if r["group"] == "demo_preset" and r["fork_of"] is None]
+    date = time.strftime("%Y-%m-%d")
+    cpu = records[0]["cpu"] if records else _cpu()
+    out: dict[str, Any] = {}
+    if demo:
+        lines = [f"F_pf first motion / escape {_mean(demo, 'F_pf_first_motion'):.1f} / {_mean(demo, 'F_pf_escape'):.1f}"
+                 f" F_0 (mean of {len(demo)} fills; escape {_spread(demo, 'F_pf_escape')})"]
+        if stiff:
+            fm, es = _mean(stiff, "F_pf_first_motion"), _mean(stiff, "F_pf_escape")
+            lines.append(f"full stiffness at the same 40 N/s (Table 1, dt 5e-7 s, {len(stiff)} fills): "
+                         f"{fm:.1f} / {es:.1f} F_0, so {100 * (_mean(demo, 'F_pf_first_motion') / fm - 1):+.0f} % / "
+                         f"{100 * (_mean(demo, 'F_pf_escape') / es - 1):+.0f} %")
+            lines.append(f"the softened bed creeps early: rise {_mean(demo, 'rise_at_0.5_escape'):.2g} D_i at half the "
+                         f"escape force, against {_mean(stiff, 'rise_at_0.5_escape'):.2g} D_i at full stiffness")
+        if ref:
+            lines.append(f"against the reference ({basis}): {100 * (_mean(demo, 'F_pf_escape') / _mean(list(ref.values()), 'F_pf_escape') - 1):+.0f} % at escape")
+        else:
+            lines.append("against the full-fidelity run (1 N/s): not measured yet (its runs are in benchmarks/fidelity.py)")
+        lines.append(f"cost {_mean(demo, 'steps'):.3g} steps; {date}, {cpu}")
+        out["demo"] = {"lines": lines}
+        out["study"] = {"lines": ["the demo's settings for every grid point, so the demo's error: " + lines[1]
+                                  if len(lines) > 1 else lines[0]] + lines[2:]}
+    if stiff:
+        out["reference"] = {"lines": [
+            f"the fill and relaxation cost {_mean(stiff, 'steps') - _mean(stiff, 'pull_steps'):.3g} steps "
+            f"({len(stiff)} fills, {_mean(stiff, 'steps_per_s'):.3g} steps/s per run with two runs on two cores of {cpu});",
+            f"the pull at 1 N/s about {_mean(stiff, 'F_pf_escape_N') / 1.0 / FULL_DT:.2g} steps to escape "
+            f"({_mean(stiff, 'F_pf_escape_N') / 1.0 / FULL_DT / max(_mean(stiff, 'steps_per_s'), 1) / 3600:.1f} h at that rate)"]}
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=Path, default=DEFAULT_RUNS, help=f"run folder (default {DEFAULT_RUNS})")
@@ -417,6 +513,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", nargs="+", default=["*"], metavar="PATTERN", help="variants to run (fnmatch)")
     ap.add_argument("--list", action="store_true", help="print the plan and the state of each run")
     ap.add_argument("--report", action="store_true", help="only measure what has finished")
+    ap.add_argument("--export", action="store_true",
+                    help=f"write the finished packings, small, into {PACKINGS} (to commit) and stop")
+    ap.add_argument("--write-presets", action="store_true",
+                    help="also write what each preset costs and deviates into granfail's preset_fidelity.json "
+                         "(shown by granfail config --preset NAME)")
     args = ap.parse_args(argv)
     if args.jobs < 1:
         ap.error(f"--jobs {args.jobs}: must be at least 1")
@@ -426,10 +527,22 @@ def main(argv: list[str] | None = None) -> int:
         for v in variants:
             print(f"{_state(args.runs, v):8s} {v.group:13s} {v.name}")
         return 0
+    for name in import_packings(args.runs, variants):
+        print(f"fidelity: {name}: the committed packing ({PACKINGS.name}/{name}.h5) copied into {args.runs}")
+    if args.export:
+        for v in variants:
+            if v.source is None and _state(args.runs, v) == "done":
+                print(f"fidelity: exported {export_packing(_run_file(args.runs, v), PACKINGS / f'{v.name}.h5')}")
+        return 0
     if not args.report:
         execute(chosen, args.runs, args.jobs, on_done=lambda: report(variants, args.runs))
     records = report(variants, args.runs)
     print(table(records))
+    if args.write_presets:
+        from granfail import config
+
+        config.PRESET_FIDELITY_FILE.write_text(json.dumps(preset_fidelity(records), indent=1) + "\n")
+        print(f"fidelity: wrote {config.PRESET_FIDELITY_FILE}")
     return 0
 
 

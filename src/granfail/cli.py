@@ -307,7 +307,14 @@ def _cmd_config(args: argparse.Namespace) -> int:
     if args.keys:
         print(config.describe_keys())
         return EXIT_OK
-    print(config.to_toml(_build(args)), end="")
+    cfg = _build(args)
+    if args.preset:
+        notes = config.preset_notes(args.preset)
+        print(f"# preset {args.preset!r}" + ("; measured on the reference column (benchmarks/fidelity.py):"
+                                              if notes else ": not measured against full fidelity yet"))
+        for line in notes:
+            print(f"#   {line}")
+    print(config.to_toml(cfg), end="")
     return EXIT_OK
 
 

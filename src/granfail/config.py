@@ -260,6 +260,21 @@ PRESETS: dict[str, dict[str, Any]] = {
 }
 
 
+#: What each preset costs and how far it is from full fidelity on the reference column, as
+#: measured by benchmarks/fidelity.py (which writes this file; never edited by hand).
+PRESET_FIDELITY_FILE = Path(__file__).with_name("preset_fidelity.json")
+
+
+def preset_notes(preset: str) -> list[str]:
+    """The measured cost and deviation of a preset, as lines of text (empty if never measured)."""
+    import json
+
+    if not PRESET_FIDELITY_FILE.exists():
+        return []
+    notes = json.loads(PRESET_FIDELITY_FILE.read_text()).get(preset)
+    return list(notes["lines"]) if notes else []
+
+
 def merge(base: Mapping[str, Any], changes: Mapping[str, Any], where: str = "config") -> dict[str, Any]:
     """``base`` updated by the nested ``changes``, every changed key validated."""
     out = copy.deepcopy(dict(base))

@@ -1,0 +1,57 @@
+"""benchmarks/fidelity.py on the small run: its records carry the contract's keys, and a packing
+exported small still forks."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+from granfail import protocol, runlock
+from granfail.runfile import RunFile
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+import fidelity  # noqa: E402
+
+CONTRACT = ("variant", "youngs_scale", "dt", "pull_rate", "seed", "F_pf_first_motion", "F_pf_escape", "wall_s",
+            "steps", "full_fidelity")
+
+
+def test_record_of_a_finished_run(small_run, tmp_path):
+    summary, path, cfg = small_run
+    runs = tmp_path / "runs"
+    v = fidelity.Variant("pack_x", "packing", "hold", cfg["scene"]["youngs_scale"], cfg["seed"],
+                         cfg["simulation"]["dt"], cfg["pull"]["rate"])
+    (runs / v.name).mkdir(parents=True)
+    (runs / v.name / "run.h5").symlink_to(path)
+    rec = fidelity.measure(runs, v)
+    assert all(k in rec for k in CONTRACT)
+    assert rec["F_pf_escape"] == summary["F_pf_escape"] and rec["full_fidelity"] is False
+    assert 0 <= rec["rise_at_0.5_escape"] < rec["rise_at_0.9_escape"] < 0.05
+    assert rec["steps"] == summary["steps"] and rec["cpu"]
+
+
+def test_full_fidelity_is_table1_5e7_1Ns_reference_fill():
+    full = [v for v in fidelity.plan() if v.full_fidelity]
+    assert full and all(v.youngs_scale == 1.0 and v.dt == 5e-7 and v.pull_rate == 1.0 for v in full)
+    assert len({v.name for v in fidelity.plan()}) == len(fidelity.plan())
+
+
+def test_exported_packing_is_small_and_forks(small_run, tmp_path):
+    _, path, _ = small_run
+    out = fidelity.export_packing(path, tmp_path / "p.h5")
+    rf = RunFile(out)
+    assert rf.finished and "pull_start" in rf.events and len(rf) == 2
+    assert out.stat().st_size < path.stat().st_size
+    run = protocol.PulloutRun.fork(out, tmp_path / "f", {"pull.rate": 5.0}, progress=False)
+    try:
+        assert run.state["phase"] == "pull" and run.sim.n_bodies == rf.snapshot(0).n_bodies
+    finally:
+        runlock.release(run.path)
+
+
+@pytest.mark.parametrize("bad", [["--jobs", "0"]])
+def test_command_line_refuses_bad_jobs(bad, capsys):
+    with pytest.raises(SystemExit):
+        fidelity.main(bad + ["--list"])
