@@ -1,4 +1,4 @@
-"""The ``granfail`` command line: run, resume, fork, info, sweep, plot, analyse, config.
+"""The ``granfail`` command line: run, resume, fork, export, info, sweep, plot, analyse, config.
 
 Exit status: 0 on success, 2 for a bad command line or configuration (reported before any
 simulation starts), 1 when a run fails while simulating (e.g. a numerical blow-up).
@@ -82,6 +82,11 @@ def _parser() -> argparse.ArgumentParser:
                     help="thresholds theta for beta_k and S_c (units of the mean normal force)")
     an.add_argument("--weight", choices=["normal", "tangential", "total"], default="normal")
     an.add_argument("--workers", type=int, help="worker processes")
+
+    ex = sub.add_parser("export", help="write a run's snapshots as VTK files for ParaView (open DIR/run.pvd)")
+    ex.add_argument("run_file")
+    ex.add_argument("--vtk", required=True, metavar="DIR", help="output folder of the .vtu files and run.pvd")
+    ex.add_argument("--every", type=int, default=1, help="every N-th snapshot (the last one always)")
 
     c = sub.add_parser("config", help="print the resolved config as TOML (nothing runs)")
     config_args(c)
@@ -271,6 +276,18 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from .export import export_vtk
+
+    if args.every < 1:
+        raise ConfigError(f"--every {args.every}: must be at least 1")
+    if Path(args.vtk).exists() and Path(args.vtk).resolve() == Path(args.run_file).resolve():
+        raise ConfigError(f"--vtk {args.vtk!r} is the input run file; give a folder")
+    done = export_vtk(args.run_file, args.vtk, every=args.every)
+    print(f"granfail: {done['snapshots']} snapshots -> {done['pvd']} ({len(done['files'])} files); open it in ParaView")
+    return EXIT_OK
+
+
 def _image_formats() -> set[str]:
     from matplotlib.figure import Figure
 
@@ -344,7 +361,8 @@ def _after_interrupt(args: argparse.Namespace) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``granfail`` console script; returns the exit status."""
     args = _parser().parse_args(argv)
-    commands = {"run": _cmd_run, "resume": _cmd_resume, "fork": _cmd_fork, "info": _cmd_info, "sweep": _cmd_sweep,
+    commands = {"run": _cmd_run, "resume": _cmd_resume, "fork": _cmd_fork, "export": _cmd_export, "info": _cmd_info,
+                "sweep": _cmd_sweep,
                 "plot": _cmd_plot, "analyse": _cmd_analyse, "config": _cmd_config}
     try:
         return commands[args.command](args)
