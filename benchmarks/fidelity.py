@@ -142,6 +142,10 @@ def plan() -> list[Variant]:
         out += [ref[s], fork(ref[s], PACK_RATE, 1e-6, "dt"), fork(ref[s], PACK_RATE, 2e-6, "dt")]
     # 2. The rate alone (10 N/s).
     out += [fork(ref[0], 10.0, 2e-6, "rate"), fork(ref[1], 10.0, 2e-6, "rate")]
+    # 2b. The floor of chaos: the same pull with a step 1e-4 longer (no integration error worth
+    #     the name, but a trajectory that diverges as any perturbation would). A time-step
+    #     deviation within this spread is not the time step's doing.
+    out += [fork(ref[0], PACK_RATE, FULL_DT * (1 + 1e-4), "chaos"), fork(ref[1], PACK_RATE, FULL_DT * (1 + 1e-4), "chaos")]
     # 3. The presets as they are (moduli / 333), softened moduli, full stiffness at dt 1e-6 for
     #    the whole run: each a new packing.
     out += [demo_now[0], demo_now[1], y10[0], quick[0], fork(quick[0], 10.0, None, "prep_dt")]
