@@ -373,11 +373,24 @@ def report(variants: list[Variant], runs: Path, out: Path = RESULTS) -> list[dic
     out.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(records, indent=1, default=float) + "\n")
     (out / "fidelity.md").write_text(table(records))
+    _into_benchmarks_md(table(records))
     try:
         plot(records, out / "fidelity.png")
     except Exception as exc:
         print(f"fidelity: no plot: {exc}", flush=True)
     return records
+
+
+def _into_benchmarks_md(text: str) -> None:
+    """The table, also between the markers of BENCHMARKS.md (numbers there come from here)."""
+    import re
+
+    doc = HERE.parent / "BENCHMARKS.md"
+    begin, end = "<!-- fidelity-table -->", "<!-- /fidelity-table -->"
+    if doc.exists() and begin in doc.read_text():
+        body = re.sub(re.escape(begin) + ".*?" + re.escape(end), lambda _: f"{begin}\n{text}{end}",
+                      doc.read_text(), flags=re.S)
+        doc.write_text(body)
 
 
 def _reference(records: list[dict[str, Any]]) -> tuple[dict[int, dict], str]:
@@ -397,6 +410,13 @@ def _reference(records: list[dict[str, Any]]) -> tuple[dict[int, dict], str]:
 
 
 def _deviations(records: list[dict[str, Any]]) -> None:
+    # A fork against its own packing's run (same fill, pulled at 40 N/s with the packing's step).
+    by_name = {r["variant"]: r for r in records}
+    for r in records:
+        src = by_name.get(r["fork_of"] or "")
+        for k in ("F_pf_first_motion", "F_pf_escape"):
+            r[f"vs_source_{k}"] = ((r[k] - src[k]) / src[k] if src is not None and r.get(k) and src.get(k)
+                                   else None)
     ref, basis = _reference(records)
     if not ref:
         return
@@ -422,15 +442,18 @@ def table(records: list[dict[str, Any]]) -> str:
         return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f.format(x)
 
     basis = records[0].get("reference_basis", "none") if records else "none"
-    lines = [f"Reference: {basis}. Forces in F_0 of each run's packing; deviations against the same packing "
-             "for forks of a reference packing, else against the mean over reference seeds.", "",
-             "| variant | Y scale | dt (s) | rate (N/s) | seed | phi | F_pf first / escape (F_0) | dev first / escape "
-             "| rise at 0.5 / 0.9 F_esc (D_i) | N_b before | F_w at escape (F_0) | TP0 at 10 F_0 | steps | wall (s) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [f"Reference (1 N/s): {basis}. Forces in F_0 of each run's packing. 'vs own packing': a fork against "
+             "the run that made its packing (40 N/s, the packing's step); 'vs reference': against the same packing's "
+             "reference pull for forks of a reference packing, else against the mean over reference seeds.", "",
+             "| variant | Y scale | dt (s) | rate (N/s) | seed | phi | F_pf first / escape (F_0) | vs own packing "
+             "(40 N/s) | vs reference | rise at 0.5 / 0.9 F_esc (D_i) | N_b before | F_w at escape (F_0) "
+             "| TP0 at 10 F_0 | steps | wall (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in records:
         lines.append(
             f"| {r['variant']} | {_fmt(r['youngs_scale'])} | {_fmt(r['dt'])} | {_fmt(r['pull_rate'])} | {r['seed']} "
             f"| {g(r['packing_fraction'])} | {g(r['F_pf_first_motion'], '{:.2f}')} / {g(r['F_pf_escape'], '{:.2f}')} "
+            f"| {pc(r.get('vs_source_F_pf_first_motion'))} / {pc(r.get('vs_source_F_pf_escape'))} "
             f"| {pc(r.get('dev_F_pf_first_motion'))} / {pc(r.get('dev_F_pf_escape'))} "
             f"| {g(r.get('rise_at_0.5_escape'), '{:.2e}')} / {g(r.get('rise_at_0.9_escape'), '{:.2e}')} "
             f"| {g(r.get('N_b_before_failure'), '{:.3f}')} | {g(r.get('F_w_at_escape'), '{:.2f}')} "
@@ -444,22 +467,27 @@ def plot(records: list[dict[str, Any]], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    prefix, against = "dev_", "the reference"
     pts = [r for r in records if r.get("dev_F_pf_escape") is not None]
+    if not pts:  # no reference pull yet: each fork against its own packing's 40 N/s run
+        prefix, against = "vs_source_", "its packing's 40 N/s run"
+        pts = [r for r in records if r.get("vs_source_F_pf_escape") is not None]
     if not pts:
         return
     groups = sorted({r["group"] for r in pts})
     colours = dict(zip(groups, plt.cm.viridis(np.linspace(0, 0.9, len(groups)))))
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=False, constrained_layout=True)
-    for ax, key, title in zip(axes, ("dev_F_pf_first_motion", "dev_F_pf_escape"), ("first motion", "escape")):
+    for ax, key, title in zip(axes, (prefix + "F_pf_first_motion", prefix + "F_pf_escape"), ("first motion", "escape")):
         for grp in groups:
             sel = [r for r in pts if r["group"] == grp and r.get(key) is not None]
-            ax.scatter([r["wall_s"] for r in sel], [100 * r[key] for r in sel], color=colours[grp], label=grp)
+            ax.scatter([r["steps"] for r in sel], [100 * r[key] for r in sel], color=colours[grp], label=grp)
         ax.axhline(0.0, color="0.5", lw=0.8)
-        ax.axhspan(-5, 5, color="0.9", zorder=0)
+        ax.axhspan(-5, 5, color="0.9", zorder=0, label="within 5 %")
         ax.set_xscale("log")
-        ax.set_xlabel("wall time on one core (s)")
+        # steps, not wall time: these runs shared the cores with others (see BENCHMARKS.md)
+        ax.set_xlabel("cost: time steps of the run (a fork: its pull only)")
         ax.set_ylabel(f"deviation of F_pf at {title} (%)")
-        ax.set_title(f"F_pf at {title} against the reference")
+        ax.set_title(f"F_pf at {title} against {against}", fontsize=9)
     axes[1].legend(fontsize=8, loc="best")
     fig.savefig(path, dpi=110)
     plt.close(fig)
