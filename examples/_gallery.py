@@ -1,0 +1,73 @@
+"""What every gallery script shares: its command line and the run files it needs.
+
+Each script takes ``--quick`` (a small softened column: seconds), ``--backend`` (numba or
+liggghts: the same script on either) and ``--out DIR`` (where its figure goes). The runs it
+needs are made on first use and kept in ``DIR/runs/`` (or taken from ``--run RUN.h5``), so a
+second script, or a second call, draws from the same files. Only granfail's public API is used.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from granfail import config, protocol
+from granfail.runfile import RunFile
+
+#: The quick inputs: about 250 beads of 8 mm in a 1.75 D_i column filled to 1.5 D_i, moduli
+#: / 1000, pulled at 20 N/s, a snapshot every F_0 (seconds on one core).
+QUICK = {
+    "seed": 1,
+    "scene": {"column_diameter": 1.75, "fill_height": 1.5, "bead_diameter": 0.008, "youngs_scale": 1e-3},
+    "simulation": {"dt": 2.5e-5, "threads": 1},
+    "fill": {"mass_flow_rate": 1.0},
+    "relax": {"ke_threshold": 1e-5, "max_time": 1.0},
+    "pull": {"rate": 20.0, "out_rise": 0.3},
+    "output": {"sample_interval": 0.05, "snapshot_every_force": 1.0, "map_forces": [0.0, 2.0, 4.0],
+               "checkpoint_wall_s": 1000.0},
+}
+
+
+def parser(description: str) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(description=description)
+    p.add_argument("--quick", action="store_true", help="tiny inputs (seconds), for a first look and the tests")
+    p.add_argument("--backend", default="numba", choices=["numba", "liggghts"], help="simulator backend")
+    p.add_argument("--out", type=Path, default=Path("gallery"), help="folder of the figure (and of the runs)")
+    p.add_argument("--run", type=Path, help="use this run file instead of making one")
+    return p
+
+
+def run_config(quick: bool, **changes) -> dict:
+    """The config of the script's run: the quick inputs, or the demo preset on the reference column."""
+    if quick:
+        cfg = config.merge(config.defaults(), QUICK)
+    else:
+        cfg = config.build(preset="demo", overrides={"output.snapshot_every_force": 1.0,
+                                                     "output.map_forces": [0.0, 10.0, 20.0, 30.0]})
+    return config.merge(cfg, config.nest(changes)) if changes else cfg
+
+
+def ensure_run(args: argparse.Namespace, name: str = "pullout", **changes) -> RunFile:
+    """The run file the script draws from: ``--run``, else a finished run in DIR/runs/NAME, else
+    made now (resumed if an earlier call was interrupted)."""
+    if args.run is not None:
+        return RunFile(args.run)
+    folder = args.out / "runs" / f"{name}-{'quick' if args.quick else 'demo'}-{args.backend}"
+    path = folder / protocol.RUN_FILE
+    if path.exists():
+        rf = RunFile(path)
+        if rf.finished:
+            return rf
+        protocol.resume(path, backend=args.backend)
+        return RunFile(path)
+    protocol.run(run_config(args.quick, **changes), folder, backend=args.backend, overwrite=True)
+    return RunFile(path)
+
+
+def save(fig, args: argparse.Namespace, name: str) -> Path:
+    """Write the figure as DIR/NAME.png (120 dpi) and say where."""
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / f"{name}.png"
+    fig.savefig(path, dpi=120)
+    print(path)
+    return path
