@@ -49,7 +49,9 @@ def main(argv=None):
     # Four panels, one colour scale per row (normal, tangential), a perceptually uniform map.
     parts = [("normal_r", "normal, radial"), ("normal_z", "normal, vertical"),
              ("tangential_r", "tangential, radial"), ("tangential_z", "tangential, vertical")]
-    fig, axes = plt.subplots(2, 2, figsize=(7, 8), sharex=True, sharey=True, constrained_layout=True)
+    aspect = maps.r_edges[-1] / maps.z_edges[-1]  # panels as wide as the column is, relative to its height
+    fig, axes = plt.subplots(2, 2, figsize=(2 * (3.6 * aspect + 0.9) + 1.6, 8), sharex=True, sharey=True,
+                             constrained_layout=True)
     z0 = rf.events["pull_start"]["z0"] / di
     for row, pair in enumerate((parts[:2], parts[2:])):
         values = [sc.to_force(np.asarray(getattr(maps, key))) for key, _ in pair]
