@@ -11,8 +11,17 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from granfail import config, protocol
-from granfail.runfile import RunFile
+import matplotlib
+
+matplotlib.use("Agg")  # files, not windows: the scripts run unattended too
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from granfail import config, protocol  # noqa: E402
+from granfail.protocol import PHASES  # noqa: E402
+from granfail.runfile import RunFile  # noqa: E402
+
+__all__ = ["QUICK", "ensure_run", "mark_failure", "parser", "plt", "pull_until_escape", "run_config", "save"]
 
 #: The quick inputs: about 250 beads of 8 mm in a 1.75 D_i column filled to 1.5 D_i, moduli
 #: / 1000, pulled at 20 N/s, a snapshot every F_0 (seconds on one core).
@@ -62,6 +71,22 @@ def ensure_run(args: argparse.Namespace, name: str = "pullout", **changes) -> Ru
         return RunFile(path)
     protocol.run(run_config(args.quick, **changes), folder, backend=args.backend, overwrite=True)
     return RunFile(path)
+
+
+def pull_until_escape(rf: RunFile) -> np.ndarray:
+    """Mask of the series samples of the pull up to escape (after it the force is held while the
+    intruder leaves, so later samples pile up at one F_p)."""
+    raw = rf.series
+    escape_t = rf.events.get("escape", {}).get("time", np.inf)
+    return (raw["phase"] == PHASES.index("pull")) & (raw["time"] <= escape_t)
+
+
+def mark_failure(ax, rf: RunFile, to_force, legend: bool = False) -> None:
+    """Dotted line at the first-motion force, dashed at the escape force (``to_force``: N -> F_0)."""
+    for event, style in (("first_motion", ":"), ("escape", "--")):
+        if event in rf.events:
+            ax.axvline(to_force(rf.events[event]["F_p"]), color="k", ls=style, lw=0.8,
+                       label=event.replace("_", " ") if legend else None)
 
 
 def save(fig, args: argparse.Namespace, name: str) -> Path:

@@ -15,15 +15,10 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import matplotlib  # noqa: E402
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from _gallery import ensure_run, parser, save  # noqa: E402
+from _gallery import ensure_run, mark_failure, parser, plt, pull_until_escape, save  # noqa: E402
 from granfail.plots import run_scales  # noqa: E402
-from granfail.protocol import PHASES  # noqa: E402
 
 
 def main(argv=None):
@@ -31,9 +26,7 @@ def main(argv=None):
     rf = ensure_run(args)
     sc = run_scales(rf)
     raw, w = rf.series, rf.windowed()
-    # the pull up to escape (after it the force is held while the intruder leaves)
-    escape_t = rf.events.get("escape", {}).get("time", float("inf"))
-    pull = (raw["phase"] == PHASES.index("pull")) & (raw["time"] <= escape_t)
+    pull = pull_until_escape(rf)
     fp = sc.to_force(raw["F_p"][pull])
 
     # %%
@@ -49,9 +42,7 @@ def main(argv=None):
     axes[2].set_ylabel("E_k / E_p (dimensionless)")
     axes[2].set_xlabel("F_p / F_0")
     for ax in axes:
-        for event, style in (("first_motion", ":"), ("escape", "--")):
-            if event in rf.events:
-                ax.axvline(sc.to_force(rf.events[event]["F_p"]), color="k", ls=style, lw=0.8)
+        mark_failure(ax, rf, sc.to_force)
     fig.suptitle("dotted: first motion; dashed: escape", fontsize=9)
     return save(fig, args, "contact_statistics")
 

@@ -16,13 +16,9 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import matplotlib  # noqa: E402
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from _gallery import ensure_run, parser, save  # noqa: E402
+from _gallery import ensure_run, parser, plt, save  # noqa: E402
 from granfail.measures import force_maps  # noqa: E402
 from granfail.measures.maps import default_edges  # noqa: E402
 from granfail.plots import run_scales  # noqa: E402

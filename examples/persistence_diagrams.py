@@ -17,14 +17,10 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import matplotlib  # noqa: E402
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import animation  # noqa: E402
 
-from _gallery import ensure_run, parser, save  # noqa: E402
+from _gallery import ensure_run, parser, plt, save  # noqa: E402
 from granfail import ph  # noqa: E402
 from granfail.network import ContactNetwork  # noqa: E402
 from granfail.plots import run_scales  # noqa: E402

@@ -17,14 +17,9 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import matplotlib  # noqa: E402
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from _gallery import ensure_run, parser, save  # noqa: E402
+from _gallery import ensure_run, mark_failure, parser, plt, pull_until_escape, save  # noqa: E402
 from granfail.plots import run_scales  # noqa: E402
-from granfail.protocol import PHASES  # noqa: E402
 
 
 def main(argv=None):
@@ -32,9 +27,7 @@ def main(argv=None):
     rf = ensure_run(args)
     sc = run_scales(rf)
     raw, w = rf.series, rf.windowed()
-    # the pull up to escape (after it the force is held while the intruder leaves)
-    escape_t = rf.events.get("escape", {}).get("time", float("inf"))
-    pull = (raw["phase"] == PHASES.index("pull")) & (raw["time"] <= escape_t)
+    pull = pull_until_escape(rf)
     fp = sc.to_force(raw["F_p"][pull])
     z0 = rf.events["pull_start"]["z0"]
 
@@ -48,10 +41,7 @@ def main(argv=None):
     for ax, (y, label) in zip(axes.flat, panels):
         ax.plot(fp, y, lw=1.2, color="C0")
         ax.set_ylabel(label)
-        for event, style in (("first_motion", ":"), ("escape", "--")):
-            if event in rf.events:
-                ax.axvline(sc.to_force(rf.events[event]["F_p"]), color="k", ls=style, lw=0.8,
-                           label=event.replace("_", " "))
+        mark_failure(ax, rf, sc.to_force, legend=True)
     axes[0, 0].set_yscale("symlog", linthresh=1e-4)
     axes[0, 0].set_ylim(bottom=0.0)
     axes[0, 0].legend(fontsize=8, loc="upper left")

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from ._paths import make_out_dir
 from .errors import BackendNotAvailableError, ConfigError
 from .runfile import RunFile
 from .snapshot import Snapshot
@@ -151,13 +152,7 @@ def export_vtk(run_file: str | Path, out_dir: str | Path, *, every: int = 1) -> 
     info = rf.snapshot_info()
     if not info:
         raise ConfigError(f"{str(run_file)!r} holds no snapshots to export")
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"output folder {str(out)!r} exists and is not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"cannot create the output folder {str(out)!r}: {exc.strerror or exc}") from None
+    out = make_out_dir(out_dir)
     chosen = list(range(0, len(info), every))
     if chosen[-1] != len(info) - 1:
         chosen.append(len(info) - 1)  # the last snapshot (the end of the pull) always

@@ -24,6 +24,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .. import config as _config
+from .._paths import make_out_dir
 from .. import runlock
 from ..errors import ConfigError
 from ..measures import (SAMPLE_FIELDS, BrokenContactWindow, contact_pairs, force_maps, packing_report,
@@ -674,17 +675,10 @@ class PulloutRun:
 
 def _check_out_dir(out_dir: Path) -> None:
     """Refuse an output folder that cannot hold a run file, before anything is written."""
-    if out_dir.exists() and not out_dir.is_dir():
-        raise ConfigError(f"output folder {str(out_dir)!r} exists and is not a folder")
     target = out_dir / RUN_FILE
     if target.exists() and not target.is_file():
         raise ConfigError(f"{str(target)!r} exists and is not a file; choose another output folder")
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"cannot create the output folder {str(out_dir)!r}: {exc.strerror or exc}") from None
-    if not os.access(out_dir, os.W_OK | os.X_OK):
-        raise ConfigError(f"output folder {str(out_dir)!r} is not writable")
+    make_out_dir(out_dir)
 
 
 def check_fork_keys(overrides: Mapping[str, Any]) -> None:
