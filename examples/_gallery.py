@@ -21,7 +21,12 @@ from granfail import config, protocol  # noqa: E402
 from granfail.protocol import PHASES  # noqa: E402
 from granfail.runfile import RunFile  # noqa: E402
 
-__all__ = ["QUICK", "ensure_run", "mark_failure", "parser", "plt", "pull_until_escape", "run_config", "save"]
+__all__ = ["BIRTH_RANGE_COLOURS", "QUICK", "ensure_run", "mark_failure", "parser", "ph_table", "plt",
+           "pull_until_escape", "run_config", "save"]
+
+#: One colour per birth range, kept across figures (SPEC section 6: strong > 2.5, medium 1-2.5,
+#: weak < 1, in units of the mean normal force).
+BIRTH_RANGE_COLOURS = {"strong": "#b2182b", "medium": "#ef8a62", "weak": "#67a9cf"}
 
 #: The quick inputs: about 250 beads of 8 mm in a 1.75 D_i column filled to 1.5 D_i, moduli
 #: / 1000, pulled at 20 N/s, a snapshot every F_0 (seconds on one core).
@@ -87,6 +92,22 @@ def mark_failure(ax, rf: RunFile, to_force, legend: bool = False) -> None:
         if event in rf.events:
             ax.axvline(to_force(rf.events[event]["F_p"]), color="k", ls=style, lw=0.8,
                        label=event.replace("_", " ") if legend else None)
+
+
+def ph_table(rf: RunFile, thresholds=(0.5, 1.0, 2.5), whole_distance: bool = False) -> dict[str, np.ndarray]:
+    """The persistent-homology table of the run's snapshots (granfail.analysis), cached beside
+    the run file so that several scripts (and second calls) compute it once."""
+    from granfail.analysis import analyse_run_file
+
+    tag = "-".join(f"{t:g}" for t in thresholds) + ("-w" if whole_distance else "")
+    cache = rf.path.with_name(f"ph-{tag}.npz")
+    if cache.exists() and cache.stat().st_mtime >= rf.path.stat().st_mtime:
+        with np.load(cache) as z:
+            return {k: z[k] for k in z.files}
+    table = analyse_run_file(rf, write=False, thresholds=tuple(thresholds), whole_distance=whole_distance)
+    columns = {name: np.asarray(table[name]) for name in table.names}
+    np.savez(cache, **columns)
+    return columns
 
 
 def save(fig, args: argparse.Namespace, name: str) -> Path:

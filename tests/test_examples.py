@@ -18,6 +18,11 @@ GALLERY = {
     "contact_statistics.py": ["contact_statistics.png"],
     "force_maps.py": ["force_maps.png"],
     "persistence_diagrams.py": ["persistence_diagrams.png", "persistence_diagrams.gif"],
+    "structure_sizes.py": ["structure_sizes.png"],
+    "persistence_by_strength.py": ["persistence_by_strength.png"],
+    "generators_by_strength.py": ["generators_by_strength.png"],
+    "slab_measures.py": ["slab_measures.png"],
+    "speed_accuracy.py": ["speed_accuracy.png"],
 }
 
 
