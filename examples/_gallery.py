@@ -86,11 +86,11 @@ def pull_until_escape(rf: RunFile) -> np.ndarray:
     return (raw["phase"] == PHASES.index("pull")) & (raw["time"] <= escape_t)
 
 
-def mark_failure(ax, rf: RunFile, to_force, legend: bool = False) -> None:
+def mark_failure(ax, rf: RunFile, to_force, legend: bool = False, color: str = "k") -> None:
     """Dotted line at the first-motion force, dashed at the escape force (``to_force``: N -> F_0)."""
     for event, style in (("first_motion", ":"), ("escape", "--")):
         if event in rf.events:
-            ax.axvline(to_force(rf.events[event]["F_p"]), color="k", ls=style, lw=0.8,
+            ax.axvline(to_force(rf.events[event]["F_p"]), color=color, ls=style, lw=0.8,
                        label=event.replace("_", " ") if legend else None)
 
 

@@ -23,6 +23,8 @@ GALLERY = {
     "generators_by_strength.py": ["generators_by_strength.png"],
     "slab_measures.py": ["slab_measures.png"],
     "speed_accuracy.py": ["speed_accuracy.png"],
+    "wall_support.py": ["wall_support.png"],
+    "backends_side_by_side.py": ["backends_side_by_side.png"],
 }
 
 
