@@ -78,7 +78,7 @@ class SimulatorOptions:
         if self.impact_velocity is not None:
             check_real(self.impact_velocity, "impact_velocity", low=0.0, low_open=True)
         check_real(self.max_overlap_fraction, "max_overlap_fraction", low=0.0, high=1.0, low_open=True)
-        if not isinstance(self.chunk_steps, int) or self.chunk_steps < 1:
+        if not isinstance(self.chunk_steps, int) or isinstance(self.chunk_steps, bool) or self.chunk_steps < 1:
             raise ConfigError(f"chunk_steps = {self.chunk_steps!r} must be a positive integer")
 
     @classmethod

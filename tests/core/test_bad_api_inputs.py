@@ -65,3 +65,12 @@ def test_every_user_error_is_a_granfail_error(backend):
     for bad in (lambda: sim.run_until(math.nan), lambda: sim.remove_bodies([0.5]), lambda: sim.step(-1)):
         with pytest.raises(GranfailError):
             bad()
+
+
+@pytest.mark.parametrize("option, value", [("chunk_steps", True), ("threads", True), ("dt", math.nan),
+                                           ("chunk_steps", 0), ("max_overlap_fraction", 2.0)])
+def test_simulator_options_refuse_flags_and_nonsense(option, value):
+    from granfail import SimulatorOptions
+
+    with pytest.raises(ConfigError, match=option):
+        SimulatorOptions(**{"dt": 1e-6, option: value})
