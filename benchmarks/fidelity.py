@@ -276,7 +276,10 @@ def execute(variants: list[Variant], runs: Path, jobs: int, on_done) -> None:
             if nxt is None:
                 break
             todo.remove(nxt)
-            cmd = _command(runs, nxt, _state(runs, nxt))
+            state = _state(runs, nxt)
+            if state == "done":  # finished meanwhile (by another process): never start it again
+                continue
+            cmd = _command(runs, nxt, state)
             log = open(runs / f"{nxt.name}.log", "a")
             print(f"fidelity: start {nxt.name}: {' '.join(cmd[3:])}", flush=True)
             active[nxt.name] = (subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env), nxt)
