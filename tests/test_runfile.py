@@ -186,3 +186,14 @@ def test_checkpoints_of_the_older_layout_are_still_read(tmp_path):
     assert RunFile(w.path).checkpoint_info()["step"] == 60
     with h5py.File(w.path, "r") as f:
         assert "checkpoint" not in f
+
+
+def test_series_met_in_the_middle_of_a_commit_is_not_returned(tmp_path):
+    from granfail.errors import ConfigError as _CE
+
+    w = _writer(tmp_path)
+    w.commit(rows=[{"time": 0.1, "F_w": 1.0}])
+    with h5py.File(w.path, "a") as f:   # one column grown, the other not yet
+        f["series/raw/time"].resize((2,))
+    with pytest.raises(_CE, match="damaged|being written"):
+        RunFile(w.path).series

@@ -432,7 +432,14 @@ class RunFile:
     @property
     def series(self) -> dict[str, np.ndarray]:
         """Raw sample columns (SI), see :data:`granfail.measures.SAMPLE_FIELDS`."""
-        return self._read(lambda f: {k: v[()] for k, v in f["series/raw"].items()})
+        def columns(f: h5py.File) -> dict[str, np.ndarray]:
+            out = {k: v[()] for k, v in f["series/raw"].items()}
+            if len({len(v) for v in out.values()}) > 1:
+                # met in the middle of a commit (columns grow one after the other): read again
+                raise RuntimeError("series columns of unequal length")
+            return out
+
+        return self._read(columns)
 
     def windowed(self) -> dict[str, np.ndarray]:
         """The reported series (SI), with the run's windows (:func:`granfail.measures.windowed_series`)."""
