@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -25,7 +26,10 @@ GALLERY = {
     "speed_accuracy.py": ["speed_accuracy.png"],
     "wall_support.py": ["wall_support.png"],
     "backends_side_by_side.py": ["backends_side_by_side.png"],
+    "bring_your_own_data.py": ["bring_your_own_data.png"],
 }
+#: Scripts that need the LIGGGHTS program when no data files are given.
+NEEDS_LIGGGHTS = {"bring_your_own_data.py"}
 
 
 def test_every_gallery_script_is_listed():
@@ -43,6 +47,8 @@ def gallery_out(tmp_path_factory):
 @pytest.mark.skipif("numba" not in granfail.available_backends(), reason="needs the numba backend")
 @pytest.mark.parametrize("script", sorted(GALLERY))
 def test_gallery_script_runs_quick(script, gallery_out):
+    if script in NEEDS_LIGGGHTS and shutil.which("liggghts") is None:
+        pytest.skip("needs the liggghts program to make its example data")
     env = {**os.environ, "MPLBACKEND": "Agg"}
     proc = subprocess.run([sys.executable, str(EXAMPLES / script), "--quick", "--out", str(gallery_out)],
                           capture_output=True, text=True, timeout=600, env=env)

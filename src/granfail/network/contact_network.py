@@ -84,6 +84,22 @@ class ContactNetwork:
 
     # ------------------------------------------------------------------ construction
     @classmethod
+    def from_dump(cls, atoms, pairs, *, frame: int = -1, pair_keywords=None, intruder="largest",
+                  weight: str = "normal", normalise: str | float = "mean_normal", **snapshot_options) -> "ContactNetwork":
+        """Force network of a DEM run made elsewhere, from its LIGGGHTS/LAMMPS dump files.
+
+        ``atoms`` is a ``dump custom`` (``id x y z radius`` at least), ``pairs`` a ``dump local``
+        of ``compute pair/gran/local``; see :func:`granfail.dump_snapshot.snapshot_from_dump`
+        for ``frame``, ``pair_keywords``, ``intruder`` and the other options, and
+        :meth:`from_snapshot` for ``weight`` and ``normalise``.
+        """
+        from ..dump_snapshot import DEFAULT_PAIR_KEYWORDS, snapshot_from_dump
+
+        snap = snapshot_from_dump(atoms, pairs, frame=frame, intruder=intruder,
+                                  pair_keywords=pair_keywords or DEFAULT_PAIR_KEYWORDS, **snapshot_options)
+        return cls.from_snapshot(snap, weight=weight, normalise=normalise)
+
+    @classmethod
     def from_snapshot(cls, snapshot: Snapshot, *, weight: str = "normal",
                       normalise: str | float = "mean_normal", include_walls: bool = False,
                       rattlers: str = "keep", min_contacts: int = 4) -> "ContactNetwork":
