@@ -27,6 +27,7 @@ GALLERY = {
     "wall_support.py": ["wall_support.png"],
     "backends_side_by_side.py": ["backends_side_by_side.png"],
     "bring_your_own_data.py": ["bring_your_own_data.png"],
+    "failure_force_vs_height.py": ["failure_force_vs_height.png"],
 }
 #: Scripts that need the LIGGGHTS program when no data files are given.
 NEEDS_LIGGGHTS = {"bring_your_own_data.py"}

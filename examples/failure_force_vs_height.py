@@ -1,0 +1,96 @@
+"""
+The failure force against the filling height
+============================================
+
+``F_pf`` at escape (in ``F_0``) against the filling height ``H`` for both column diameters and
+both friction sets of SPEC section 1, each point the mean over fills with the spread (min-max)
+as error bars; the inset shows the shallow beds with the hydrostatic limit, the weight of the
+whole bed in ``F_0`` units, ``D_c^2 H - 2/3`` (``D_c``, ``H`` in ``D_i``; our choice of the
+limit: the pull lifts everything above the floor). Without ``--quick`` it also runs 3 mm beads
+at ``D_c = 1.49`` and the reference case with each friction coefficient lowered alone (right).
+
+    python examples/failure_force_vs_height.py [--quick] [--backend numba|liggghts] [--out DIR]
+"""
+
+# %%
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import numpy as np  # noqa: E402
+
+from _gallery import parser, plt, run_config, save  # noqa: E402
+from granfail import study  # noqa: E402
+
+
+def main(argv=None):
+    args = parser(__doc__.strip().splitlines()[0]).parse_args(argv)
+    if args.run is not None:
+        raise SystemExit("failure_force_vs_height.py runs its own grid (a study); --run is not used")
+    base = run_config(args.quick)
+    heights = [1.0, 1.5] if args.quick else list(study.STUDY_GRID["scene.fill_height"])
+    seeds = [1, 2] if args.quick else [0, 1, 2]
+    grid = {"scene.column_diameter": [1.49, 1.75], "scene.fill_height": heights,
+            "scene.friction": ["table1", "low"], "seed": seeds}
+    folder = args.out / "runs" / f"study-{'quick' if args.quick else 'demo'}-{args.backend}"
+
+    # %%
+    # The grid: one run per point, made (or resumed) by granfail.study.sweep, reused next time.
+    rows = study.sweep(base, grid, folder, backend=args.backend, plot=False, max_workers=2)
+    extra = []
+    if not args.quick:
+        extra_grid = {"scene.bead_diameter": [0.003], "scene.column_diameter": [1.49], "seed": seeds}
+        extra += [dict(r, variant="3 mm beads") for r in study.sweep(base, extra_grid, folder, backend=args.backend,
+                                                                  plot=False, max_workers=2)]
+        for key, low in (("scene.mu_intruder_bead", 0.40), ("scene.mu_bead_bead", 0.35), ("scene.mu_bead_side", 0.25)):
+            g = {key: [low], "seed": seeds}
+            extra += [dict(r, variant=f"{key.split('.')[1]} = {low}")
+                      for r in study.sweep(base, g, folder, backend=args.backend, plot=False, max_workers=2)]
+
+    # %%
+    colours = {1.49: "C0", 1.75: "C1"}
+    markers = {"table1": "o", "low": "s"}
+    fig, axes = plt.subplots(1, 2 if extra else 1, figsize=(10 if extra else 6, 4.2), constrained_layout=True,
+                             squeeze=False)
+    ax = axes[0, 0]
+    inset = ax.inset_axes([0.08, 0.55, 0.35, 0.4])
+    for dc in (1.49, 1.75):
+        for fr in ("table1", "low"):
+            pts = sorted({r["scene.fill_height"] for r in rows if r["scene.column_diameter"] == dc})
+            vals = [[float(r["F_pf_escape"]) for r in rows if r["scene.column_diameter"] == dc
+                     and r["scene.fill_height"] == h and r["scene.friction"] == fr and r["F_pf_escape"] is not None]
+                    for h in pts]
+            h = np.array([p for p, v in zip(pts, vals) if v])
+            m = np.array([np.mean(v) for v in vals if v])
+            lo = m - np.array([min(v) for v in vals if v])
+            hi = np.array([max(v) for v in vals if v]) - m
+            for a in (ax, inset):
+                a.errorbar(h, m, yerr=[lo, hi], color=colours[dc], marker=markers[fr], ms=4, capsize=2,
+                           ls="-" if fr == "table1" else "--",
+                           label=f"D_c = {dc} D_i, {'Table 1' if fr == 'table1' else 'lower'} friction")
+    hh = np.linspace(0.8, max(heights), 50)
+    for dc in (1.49, 1.75):
+        inset.plot(hh, dc ** 2 * hh - 2.0 / 3.0, color=colours[dc], lw=0.8, ls=":")
+    inset.set_xlim(0.8, min(max(heights), 2.5))
+    inset.set_title("shallow beds; dotted: hydrostatic", fontsize=7)
+    inset.tick_params(labelsize=6)
+    ax.set_yscale("log")
+    ax.set_xlabel("H / D_i")
+    ax.set_ylabel("F_pf at escape / F_0")
+    ax.legend(fontsize=7, loc="lower right")
+    if extra:
+        ax2 = axes[0, 1]
+        names = sorted({r["variant"] for r in extra})
+        for k, name in enumerate(names):
+            v = [float(r["F_pf_escape"]) for r in extra if r["variant"] == name and r["F_pf_escape"] is not None]
+            if v:
+                ax2.errorbar([k], [np.mean(v)], yerr=[[np.mean(v) - min(v)], [max(v) - np.mean(v)]], fmt="o", capsize=3)
+        ax2.set_xticks(range(len(names)), names, rotation=20, fontsize=8)
+        ax2.set_ylabel("F_pf at escape / F_0")
+        ax2.set_title("D_c = 1.49 D_i, H = 4.18 D_i", fontsize=9)
+    fig.suptitle(f"mean over {len(seeds)} fills per point, bars: min-max", fontsize=9)
+    return save(fig, args, "failure_force_vs_height")
+
+
+if __name__ == "__main__":
+    main()
