@@ -146,6 +146,20 @@ def snapshot_from_dump(atoms: str | Path, pairs: str | Path | None = None, *, fr
                     external_forces=np.zeros((len(ids), 3)), gravity=np.asarray(gravity, float))
 
 
+def canonical_pairs(i: np.ndarray, j: np.ndarray, fn: np.ndarray, ft: np.ndarray, delta: np.ndarray,
+                    n_bodies: int) -> tuple[np.ndarray, ...]:
+    """Contact rows in the snapshot convention: ``i < j`` with the forces on ``i`` (a dump gives
+    them on its first atom), each pair once (under MPI a pair straddling two ranks is listed by
+    both: the first is kept), in the dump's order."""
+    swap = i > j
+    i, j = np.where(swap, j, i), np.where(swap, i, j)
+    sign = np.where(swap, -1.0, 1.0)[:, None]
+    fn, ft = fn * sign, ft * sign
+    _, first = np.unique(i * (n_bodies + 1) + j, return_index=True)
+    first.sort()
+    return i[first], j[first], fn[first], ft[first], delta[first]
+
+
 def _contacts(pf: DumpFrame, ids: np.ndarray, positions: np.ndarray, keywords: Sequence[str],
               friction: float | None, path: Path) -> ContactSet:
     heads = list(pf.columns)
@@ -178,14 +192,7 @@ def _contacts(pf: DumpFrame, ids: np.ndarray, positions: np.ndarray, keywords: S
     else:
         raise ConfigError("pair_keywords must include force_normal and force_tangential, or force")
     delta = pf.column(fields["delta"][0]) if "delta" in fields else np.full(len(i), np.nan)
-    swap = i > j  # snapshot convention: i < j and the force on i
-    i, j = np.where(swap, j, i), np.where(swap, i, j)
-    sign = np.where(swap, -1.0, 1.0)[:, None]
-    fn, ft = fn * sign, ft * sign
-    key = i * (len(ids) + 1) + j
-    _, first = np.unique(key, return_index=True)  # a pair listed twice (MPI): keep one
-    first.sort()
-    i, j, fn, ft, delta = i[first], j[first], fn[first], ft[first], delta[first]
+    i, j, fn, ft, delta = canonical_pairs(i, j, fn, ft, delta, len(ids))
     if friction is not None:
         sliding = np.linalg.norm(ft, axis=1) >= friction * np.linalg.norm(fn, axis=1) * (1.0 - 1e-9)
     else:
@@ -193,4 +200,4 @@ def _contacts(pf: DumpFrame, ids: np.ndarray, positions: np.ndarray, keywords: S
     return ContactSet(i, j, fn, ft, delta, sliding)
 
 
-__all__ = ["DEFAULT_PAIR_KEYWORDS", "DumpFormatError", "pair_columns", "snapshot_from_dump"]
+__all__ = ["DEFAULT_PAIR_KEYWORDS", "DumpFormatError", "canonical_pairs", "pair_columns", "snapshot_from_dump"]

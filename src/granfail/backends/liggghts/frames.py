@@ -13,6 +13,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from ...dump_snapshot import canonical_pairs
 from ...scene import CylinderWall, PlaneWall, Scene
 from ...snapshot import ContactSet, Snapshot
 from .dumps import DumpFormatError, DumpFrame
@@ -165,16 +166,7 @@ def _pair_contacts(frame: DumpFrame, table: BodyTable, scene: Scene) -> ContactS
     fn = frame.vectors(*PAIR_FIELDS["force_normal"])
     ft = frame.vectors(*PAIR_FIELDS["force_tangential"])
     delta = frame.column(PAIR_FIELDS["delta"][0])
-    # Snapshot convention: i < j and the force on i; LIGGGHTS gives the force on its first atom.
-    swap = i > j
-    i, j = np.where(swap, j, i), np.where(swap, i, j)
-    sign = np.where(swap, -1.0, 1.0)[:, None]
-    fn, ft = fn * sign, ft * sign
-    # Under MPI a pair straddling two ranks can be listed by both: keep the first of each.
-    key = i * (len(table.ids) + 1) + j
-    _, first = np.unique(key, return_index=True)
-    first.sort()
-    i, j, fn, ft, delta = i[first], j[first], fn[first], ft[first], delta[first]
+    i, j, fn, ft, delta = canonical_pairs(i, j, fn, ft, delta, len(table.ids))
     mu = np.array([scene.pair(table.materials[a], table.materials[b]).friction for a, b in zip(i, j)])
     return ContactSet(i, j, fn, ft, delta, _sliding(fn, ft, mu))
 
