@@ -26,17 +26,13 @@ from pathlib import Path
 from typing import Any
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from machine import cpu_model  # noqa: E402
+
 ROOT = HERE.parent
 RESULT = HERE / "results" / "demo.json"
 DOCS = (ROOT / "docs" / "protocol.md", ROOT / "README.md")
 BEGIN, END = "<!-- demo-figures -->", "<!-- /demo-figures -->"
-
-
-def _cpu() -> str:
-    for line in Path("/proc/cpuinfo").read_text().splitlines():
-        if line.startswith("model name"):
-            return line.split(":", 1)[1].strip()
-    return "unknown"
 
 
 def record_of(run_file: Path) -> dict[str, Any]:
@@ -49,7 +45,7 @@ def record_of(run_file: Path) -> dict[str, Any]:
     return {"preset": "demo", "seed": s["seed"], "steps": s["steps"], "n_beads": s["n_beads"],
             "packing_fraction": s["packing_fraction"], "F_pf_first_motion": s["F_pf_first_motion"],
             "F_pf_escape": s["F_pf_escape"], "wall_s": s["wall_s"], "youngs_scale": s["config"]["scene"]["youngs_scale"],
-            "dt": s["dt"], "pull_rate": s["pull_rate_N_per_s"], "cpu": _cpu(),
+            "dt": s["dt"], "pull_rate": s["pull_rate_N_per_s"], "cpu": cpu_model(),
             "load_average": round(os.getloadavg()[0], 1), "date": _dt.date.today().isoformat()}
 
 

@@ -37,7 +37,6 @@ import fnmatch
 import json
 import math
 import os
-import platform
 import subprocess
 import sys
 import time
@@ -46,6 +45,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from machine import cpu_model  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
@@ -292,16 +294,6 @@ def execute(variants: list[Variant], runs: Path, jobs: int, on_done) -> None:
 
 
 # ---------------------------------------------------------------------------- measuring
-def _cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def _interp(x: np.ndarray, y: np.ndarray, at: float) -> float:
     ok = np.isfinite(x) & np.isfinite(y)
     if not ok.any() or at > x[ok].max():
@@ -351,7 +343,7 @@ def measure(runs: Path, v: Variant) -> dict[str, Any]:
     # Cost: a fork pays for its pull only; a packing for fill, relaxation and its 40 N/s pull.
     pull_steps = s["steps"] - ev["pull_start"]["step"]
     rec |= {"steps": int(pull_steps if v.source else s["steps"]), "pull_steps": int(pull_steps),
-            "wall_s": float(s["wall_s"]), "cpu": _cpu(), "threads": 1, "backend": s["backend"]}
+            "wall_s": float(s["wall_s"]), "cpu": cpu_model(), "threads": 1, "backend": s["backend"]}
     if rec["steps"] > 0 and s["simulated_time_s"] > 0:
         rec["steps_per_s"] = rec["steps"] / rec["wall_s"]
     return rec
@@ -512,7 +504,7 @@ def preset_fidelity(records: list[dict[str, Any]]) -> dict[str, Any]:
     stiff = [r for r in records if r["group"] == "packing" and r["youngs_scale"] == 1.0 and r["dt"] == FULL_DT]
     demo = [r for r in records if r["group"] == "demo_preset" and r["fork_of"] is None]
     date = time.strftime("%Y-%m-%d")
-    cpu = records[0]["cpu"] if records else _cpu()
+    cpu = records[0]["cpu"] if records else cpu_model()
     out: dict[str, Any] = {}
     if demo:
         lines = [f"F_pf first motion / escape {_mean(demo, 'F_pf_first_motion'):.1f} / {_mean(demo, 'F_pf_escape'):.1f}"

@@ -42,6 +42,7 @@ import granfail  # noqa: E402
 from granfail import Simulator  # noqa: E402
 
 import columns  # noqa: E402
+from machine import cpu_model  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results"
 
@@ -163,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
     machine = {"machine": platform.machine(), "processor": platform.processor(), "cpus": os.cpu_count(),
                "python": platform.python_version(), "granfail": granfail.__version__,
                "load_average": os.getloadavg()}
-    cpu = _cpu_model()
+    cpu = cpu_model()
     print(f"CPU: {cpu}")
     for r in records:
         r["machine"] = machine
@@ -171,17 +172,6 @@ def main(argv: list[str] | None = None) -> int:
     (RESULTS / "throughput.json").write_text(json.dumps(records, indent=2))
     print(f"\nwrote {RESULTS / 'throughput.json'}")
     return 0
-
-
-def _cpu_model() -> str:
-    """The CPU's model name as the OS reports it (Linux: /proc/cpuinfo)."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 if __name__ == "__main__":
