@@ -46,6 +46,28 @@ def test_fork_names_an_unknown_key(small_run, tmp_path):
         protocol.fork(path, tmp_path / "x", {"pull.rat": 2.0})
 
 
+def test_fork_with_another_contact_law_keeps_the_packing(small_run, tmp_path):
+    """scene.tangential_cap / scene.limit_damping may change at the pull: same packing, new law, recorded."""
+    from granfail import ContactModel
+    from granfail.protocol.driver import scene_from_checkpoint
+    from granfail.runfile import RunFileWriter
+    from granfail.scene import Scene
+
+    summary, path, _ = small_run
+    out = tmp_path / "law"
+    forked = protocol.fork(path, out, {"scene.tangential_cap": "total", "scene.limit_damping": True}, progress=False)
+    assert forked["status"] == "escaped" and forked["packing_fraction"] == summary["packing_fraction"]
+    assert forked["F_pf_escape"] != summary["F_pf_escape"]  # the law acts
+    rf = RunFile(out / protocol.RUN_FILE)
+    assert rf.config["scene"]["tangential_cap"] == "total" and rf.config["scene"]["limit_damping"] is True
+    import tomllib
+
+    assert Scene.from_dict(tomllib.loads(rf.attrs["scene_toml"])).contact_model == ContactModel("total", True)
+    ckpt = RunFileWriter(out / protocol.RUN_FILE).read_checkpoint()
+    assert scene_from_checkpoint(ckpt).contact_model == ContactModel("total", True)
+    assert np.array_equal(rf.snapshot(0).positions, RunFile(path).snapshot(0).positions)
+
+
 def test_fork_with_another_time_step_pulls_the_same_packing(small_run, tmp_path):
     # The pull integrated with half the step: same packing, same ramp from the same instant (to
     # within half a step), twice the steps; the failure force moves by integration error only.

@@ -17,6 +17,7 @@ import math
 import os
 import signal
 import time as _time
+import tomllib
 import warnings
 from pathlib import Path
 from typing import Any, Mapping
@@ -37,7 +38,7 @@ from ..snapshot import Snapshot
 from ..units import Scales
 from .failure import FailureDetector
 from .fill import bead_bodies, beads_above, insertion_positions
-from .plan import Plan, make_plan
+from .plan import Plan, contact_model_of, make_plan
 from .progress import PhaseProgress
 from .relax import rest_check
 
@@ -53,7 +54,7 @@ FORK_SECTIONS = ("pull", "output")
 #: Single keys outside those sections a fork may change: how the pull is integrated, not what
 #: is pulled (the time step is measured against the packing's own, see docs/protocol.md).
 FORK_KEYS = ("simulation.dt", "simulation.threads", "simulation.chunk_steps", "simulation.stability",
-             "simulation.max_rayleigh_fraction")
+             "simulation.max_rayleigh_fraction", "scene.tangential_cap", "scene.limit_damping")
 #: Shortest wall time between two checkpoints taken for the interval (s).
 MIN_CHECKPOINT_S = 2.0
 #: Test hook: kill the process (SIGKILL) right after this many checkpoints of one process.
@@ -219,7 +220,9 @@ class PulloutRun:
             Folder of the new run.
         overrides : mapping of dotted key -> value
             ``pull.*`` and ``output.*`` keys and the integration keys of :data:`FORK_KEYS`
-            (``simulation.dt``: the pull is integrated with another time step; numba backend).
+            (``simulation.dt``: the pull is integrated with another time step; numba backend) and
+            the contact-law options ``scene.tangential_cap`` and ``scene.limit_damping`` (the
+            packing and its contact history stay; the law they obey from the pull on changes).
             Any other key would need a new packing and is refused.
         """
         check_fork_keys(overrides)
@@ -246,6 +249,11 @@ class PulloutRun:
         source = rf.path
         ckpt = RunFileWriter(source).read_checkpoint(PULL_START)
         scene = scene_from_checkpoint(ckpt)
+        scene_toml = rf.attrs["scene_toml"]
+        model = contact_model_of(cfg)
+        if model != scene.contact_model:  # the contact law may change; the packing stays
+            scene = scene.replace(contact_model=model)
+            scene_toml = Scene.from_dict(tomllib.loads(scene_toml)).replace(contact_model=model).to_toml()
         sim = Simulator.create(plan.backend, scene, plan.options)
         sim_state = dict(ckpt["sim_state"])
         new_dt = float(sim_state.get("dt", plan.dt)) != plan.dt
@@ -265,7 +273,7 @@ class PulloutRun:
             ev["pull_start"] |= {"time": sim.time, "step": sim.step_count}
             state["phase_start"], state["time"], state["step"] = sim.time, sim.time, sim.step_count
         writer = RunFileWriter(Path(out_dir) / RUN_FILE, cfg["output"]["compression"])
-        writer.create(backend=plan.backend, config_toml=_config.to_toml(cfg), scene_toml=rf.attrs["scene_toml"],
+        writer.create(backend=plan.backend, config_toml=_config.to_toml(cfg), scene_toml=scene_toml,
                       options=plan.options.to_dict(), geometry=plan.geometry_dict(), fields=FIELDS)
         (Path(out_dir) / SUMMARY_FILE).unlink(missing_ok=True)
         rng = np.random.default_rng()
@@ -712,8 +720,6 @@ def scene_to_checkpoint(scene: Scene) -> tuple[str, dict[str, Any]]:
 
 def scene_from_checkpoint(ckpt: Mapping[str, Any]) -> Scene:
     """Inverse of :func:`scene_to_checkpoint` (reads a checkpoint from :meth:`RunFileWriter.read_checkpoint`)."""
-    import tomllib
-
     frame = tomllib.loads(ckpt["scene_toml"])
     forces = frame.pop("external_forces", [])
     base = Scene.from_dict(frame)

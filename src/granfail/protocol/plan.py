@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import scenes
 from ..errors import ConfigError, StabilityError
-from ..scene import Scene
+from ..scene import ContactModel, Scene
 from ..simulator import SimulatorOptions, get_backend, stability_report
 from ..units import time_unit
 from .fill import bead_bodies, target_count
@@ -90,6 +90,12 @@ def _check_blocks(cfg: Mapping[str, Any], dt: float, tu: float) -> None:
                           "raise pull.rate or lower pull.max_force")
 
 
+def contact_model_of(cfg: Mapping[str, Any]) -> ContactModel:
+    """The contact model a validated configuration asks for (``scene.tangential_cap``, ``scene.limit_damping``)."""
+    sc = cfg["scene"]
+    return ContactModel(tangential_cap=sc["tangential_cap"], limit_damping=sc["limit_damping"])
+
+
 def make_plan(cfg: Mapping[str, Any], backend: str | None = None) -> Plan:
     """Derive the :class:`Plan` of a validated config; raises ConfigError/StabilityError early."""
     backend = backend or cfg["backend"]
@@ -101,7 +107,8 @@ def make_plan(cfg: Mapping[str, Any], backend: str | None = None) -> Plan:
         friction = dict(scenes.FRICTION_SETS[sc["friction"]]) | overrides
     scene, geom = scenes.pullout_column(column_diameter=sc["column_diameter"], fill_height=sc["fill_height"],
                                         bead_diameter=sc["bead_diameter"] / scenes.INTRUDER_DIAMETER,
-                                        friction=friction, youngs_scale=sc["youngs_scale"])
+                                        friction=friction, youngs_scale=sc["youngs_scale"],
+                                        contact_model=contact_model_of(cfg))
     sim = cfg["simulation"]
     dt = sim["dt"]
     if dt == "auto":

@@ -83,10 +83,11 @@ class LiggghtsSimulator(Simulator):
         self.config = LiggghtsConfig.from_env() if config is None else config
         if not isinstance(self.config, LiggghtsConfig):
             raise ConfigError(f"config must be a LiggghtsConfig, got {type(self.config).__name__}")
+        script.contact_keywords(scene)  # a contact model LIGGGHTS cannot run fails before any work
         self.ranks = self.config.ranks or options.threads or 1
-        self._argv = self.config.command(self.ranks)  # a missing binary fails here, before any work
+        self._argv = self.config.command(self.ranks)  # so does a missing binary
         for wall in scene.walls:
-            script.wall_fix(wall, script.material_types(scene))  # unsupported walls fail before starting
+            script.wall_fix(wall, script.material_types(scene), scene)  # so do unsupported walls
         # Materials, pairs, walls and gravity; its bodies are never used (the tables below are).
         self._template = scene
         radii = scene.bodies.radii

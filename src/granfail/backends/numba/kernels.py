@@ -49,7 +49,7 @@ PG_WIDTH = 9
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _contact(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, c0, c1, c2, c3, mu,
-             friction, shear_update, dt, xi0, xi1, xi2):
+             friction, shear_update, dt, xi0, xi1, xi2, cap_total, limit_fn):
     """Hertz-Mindlin force of one contact.
 
     ``ws`` is ``cri * omega_i + crj * omega_j``; ``xi`` is the shear history; ``c0..c3`` are the
@@ -58,6 +58,10 @@ def _contact(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, c0,
     coefficients ``gamma = c2|c3 sqrt(sqrt(R* d) m*)`` (the SPEC formulas, rearranged to take
     one square root for both). Returns the normal force magnitude, the tangential force vector on
     body i, the sliding flag and the updated shear history (scalars: no array views in the hot loop).
+
+    ``cap_total`` and ``limit_fn`` are the options of :class:`granfail.scene.ContactModel`
+    (``tangential_cap == "total"``, ``limit_damping``); both false is the LIGGGHTS law. They are
+    the same for every contact of a call, so the compiler can hoist the tests out of the loops.
     """
     sqrtval = math.sqrt(reff * delta)
     root = math.sqrt(sqrtval * meff)
@@ -65,6 +69,8 @@ def _contact(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, c0,
     gamman = c2 * root
     vn = vrx * enx + vry * eny + vrz * enz
     fn = kn * delta - gamman * vn
+    if limit_fn:
+        fn = fn if fn > 0.0 else 0.0  # (a NaN stays NaN: the run stops)
     if not friction:
         return fn, 0.0, 0.0, 0.0, False, 0.0, 0.0, 0.0
     kt = c1 * sqrtval
@@ -82,6 +88,23 @@ def _contact(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, c0,
         xi1 -= rsht * eny
         xi2 -= rsht * enz
     ft_friction = mu * abs(fn)
+    if cap_total:
+        # spring plus damping capped together; on sliding the history is set so that the spring
+        # gives the capped force less the damping: kt xi = -(Ft + gammat vt)
+        ts1 = -kt * xi0 - gammat * vtr1
+        ts2 = -kt * xi1 - gammat * vtr2
+        ts3 = -kt * xi2 - gammat * vtr3
+        ft_total = math.sqrt(ts1 * ts1 + ts2 * ts2 + ts3 * ts3)
+        sliding = ft_total > ft_friction
+        ratio = ft_friction / max(ft_total, ft_friction, 1e-300)
+        ft1 = ts1 * ratio
+        ft2 = ts2 * ratio
+        ft3 = ts3 * ratio
+        inv_kt = 1.0 / kt
+        xi0 = -ft1 * inv_kt if sliding else xi0
+        xi1 = -ft2 * inv_kt if sliding else xi1
+        xi2 = -ft3 * inv_kt if sliding else xi2
+        return fn, ft1, ft2, ft3, sliding, xi0, xi1, xi2
     ft_shear = kt * math.sqrt(xi0 * xi0 + xi1 * xi1 + xi2 * xi2)
     # Coulomb cap without a branch (a quarter of the contacts of a settled bed slide, in no
     # predictable order): ratio = 1 exactly while sticking (x / x), the cap while sliding; the
@@ -247,7 +270,7 @@ def _gather_lane(buf, k, i, j, x, v, w):
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def _lane_forces(blk, buf, k0, k1, friction, shear_update, dt):
+def _lane_forces(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn):
     """Contact forces of lanes ``k0:k1`` (block ``blk``, gathered inputs and results in ``buf``).
 
     A lane whose surfaces are apart gets zero results and, if its pair is computed here
@@ -285,7 +308,7 @@ def _lane_forces(blk, buf, k0, k1, friction, shear_update, dt):
             cri * buf[L_WIZ * BATCH + k] + crj * buf[L_WJZ * BATCH + k],
             blk[P_REFF * BATCH + k], blk[P_MEFF * BATCH + k], blk[P_C0 * BATCH + k], blk[P_C1 * BATCH + k],
             blk[P_C2 * BATCH + k], blk[P_C3 * BATCH + k], blk[P_MU * BATCH + k], friction, shear_update, dt,
-            xi0_in, xi1_in, xi2_in)
+            xi0_in, xi1_in, xi2_in, cap_total, limit_fn)
         blk[P_XI0 * BATCH + k] = xi0 if live else (xi0_in if keep else 0.0)
         blk[P_XI1 * BATCH + k] = xi1 if live else (xi1_in if keep else 0.0)
         blk[P_XI2 * BATCH + k] = xi2 if live else (xi2_in if keep else 0.0)
@@ -347,7 +370,7 @@ M_GX, M_GY, M_GZ, M_TX, M_TY, M_TZ, M_CR, M_DIST, M_FTX, M_FTY, M_FTZ, M_SLIDE, 
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def _wall_lane_forces(blk, buf, k0, k1, friction, shear_update, dt):
+def _wall_lane_forces(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn):
     """Contact forces of wall lanes ``k0:k1`` (block ``blk``, inputs and results in ``buf``).
 
     Both wall shapes are evaluated and one is selected, so the loop compiles to SIMD code. A
@@ -394,7 +417,7 @@ def _wall_lane_forces(blk, buf, k0, k1, friction, shear_update, dt):
             cr * buf[M_WX * BATCH + k], cr * buf[M_WY * BATCH + k], cr * buf[M_WZ * BATCH + k],
             rad, blk[Q_MASS * BATCH + k], blk[Q_C0 * BATCH + k], blk[Q_C1 * BATCH + k],
             blk[Q_C2 * BATCH + k], blk[Q_C3 * BATCH + k], blk[Q_MU * BATCH + k], friction, shear_update, dt,
-            xi0_in, xi1_in, xi2_in)
+            xi0_in, xi1_in, xi2_in, cap_total, limit_fn)
         blk[Q_XI0 * BATCH + k] = xi0 if live else (0.0 if apart else xi0_in)
         blk[Q_XI1 * BATCH + k] = xi1 if live else (0.0 if apart else xi1_in)
         blk[Q_XI2 * BATCH + k] = xi2 if live else (0.0 if apart else xi2_in)
@@ -423,7 +446,7 @@ def _wall_lane_forces(blk, buf, k0, k1, friction, shear_update, dt):
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _walls_of_chunk(b0, b1, x, v, w, wstore, wall_off, wall_list, wall_body, wfn, wft, wslide, buf,
-                    friction, shear_update, dt, max_overlap, store, f, tq, err, errval):
+                    friction, shear_update, dt, cap_total, limit_fn, max_overlap, store, f, tq, err, errval):
     """Add the wall contacts of bodies ``b0:b1`` (after all their pairs), body by body and each
     body's walls in wall order."""
     e = np.uint64(wall_off[b0])
@@ -442,7 +465,7 @@ def _walls_of_chunk(b0, b1, x, v, w, wstore, wall_off, wall_list, wall_body, wfn
             buf[M_WX * BATCH + k] = w[b, 0]
             buf[M_WY * BATCH + k] = w[b, 1]
             buf[M_WZ * BATCH + k] = w[b, 2]
-        _wall_lane_forces(blk, buf, k0, k1, friction, shear_update, dt)
+        _wall_lane_forces(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)
         for k in range(k0, k1):
             if buf[M_ADDS * BATCH + k] == 0.0:
                 continue
@@ -485,7 +508,7 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
                    pi, pj, pstore, pfn, pft, pslide, pg,
                    chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
                    wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
-                   friction, shear_update, max_overlap, store, f, tq, err, errval):
+                   friction, shear_update, cap_total, limit_fn, max_overlap, store, f, tq, err, errval):
     """Forces and torques on every body.
 
     The bodies are split into contiguous chunks, one per thread (see :func:`partition`). A chunk
@@ -518,7 +541,7 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
                 blk[P_OWN * BATCH + k] = 1.0
                 _gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
                 ev[k] = p
-            _lane_forces(blk, buf, 0, n, friction, shear_update, dt)
+            _lane_forces(blk, buf, 0, n, friction, shear_update, dt, cap_total, limit_fn)
             for k in range(n):
                 p = np.uint64(ev[k])
                 dst = pstore[p >> np.uint64(_LANE_SHIFT)]
@@ -548,7 +571,7 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
             for k in range(k0, k1):
                 p = base + k
                 _gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
-            _lane_forces(blk, buf, k0, k1, friction, shear_update, dt)
+            _lane_forces(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)
             nadds = 0
             for k in range(k0, k1):  # the lanes that add something, without a branch
                 ev[nadds] = k
@@ -586,7 +609,7 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
                         _store_lane(buf, k, p, pfn, pft, pslide)
             q = base + k1
         _walls_of_chunk(b0, b1, x, v, w, wstore, wall_off, wall_list, wall_body, wfn, wft, wslide, buf,
-                        friction, shear_update, dt, max_overlap, store, f, tq, err, errval)
+                        friction, shear_update, dt, cap_total, limit_fn, max_overlap, store, f, tq, err, errval)
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
@@ -614,7 +637,7 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
               pi, pj, pstore, pfn, pft, pslide, pg,
               chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
               wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
-              friction, max_overlap, err, errval):
+              friction, cap_total, limit_fn, max_overlap, err, errval):
     """Take up to ``nsteps`` velocity-Verlet steps.
 
     Returns ``(steps_taken, status)``: ``STATUS_DONE``, ``STATUS_REBUILD`` (the next drift would
@@ -641,7 +664,7 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
                        pi, pj, pstore, pfn, pft, pslide, pg,
                        chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
                        wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
-                       friction, nsteps > 0, max_overlap, s == nsteps - 1, f, tq, err, errval)
+                       friction, nsteps > 0, cap_total, limit_fn, max_overlap, s == nsteps - 1, f, tq, err, errval)
         for k in prange(n):
             _flag_nonfinite(k, f, err, errval)
             for c in range(3):

@@ -74,6 +74,8 @@ class NumbaSimulator(Simulator):
                 self._defined[p, q] = True
         # Friction history only where some pair has friction (the scene says what it needs).
         self._friction = bool(np.any(self._mu > 0.0))
+        model = scene.contact_model
+        self._model_flags = (model.tangential_cap == "total", model.limit_damping)
         self._density = np.array([scene.materials[m].density for m in self._material_names])
 
     def _setup_walls(self) -> None:
@@ -206,7 +208,7 @@ class NumbaSimulator(Simulator):
                          self.time, self.options.dt,
                          self.pi, self.pj, self.pstore, self.pfn, self.pft, self.pslide, self.pg, *self._chunks,
                          self.wstore, self.wall_off, self.wall_list, self.wall_body, self.wfn, self.wft, self.wslide,
-                         self._friction, shear_update, self.options.max_overlap_fraction, True,
+                         self._friction, shear_update, *self._model_flags, self.options.max_overlap_fraction, True,
                          self.f, self.tq, self.err, self.errval)
         self._pull_history()
         bad = ~np.isfinite(self.f).all(axis=1) & (self.err == K.ERR_NONE)
@@ -259,7 +261,7 @@ class NumbaSimulator(Simulator):
                 self.ext0, self.extrate, self.ext_t0, self._gravity,
                 self.pi, self.pj, self.pstore, self.pfn, self.pft, self.pslide, self.pg, *self._chunks,
                 self.wstore, self.wall_off, self.wall_list, self.wall_body, self.wfn, self.wft, self.wslide,
-                self._friction, self.options.max_overlap_fraction, self.err, self.errval)
+                self._friction, *self._model_flags, self.options.max_overlap_fraction, self.err, self.errval)
             self._pull_history()
             self._step += int(taken)
             remaining -= int(taken)
@@ -458,4 +460,5 @@ class NumbaSimulator(Simulator):
         bodies = Bodies(self.x.copy(), self.rad.copy(), tuple(self._material_names[m] for m in self.mat),
                         self.v.copy(), self.w.copy(), self.kind.copy(), {inv[k]: k for k in inv})
         return Scene(materials=list(s.materials.values()), pairs=dict(s.pairs), bodies=bodies, walls=s.walls,
-                     gravity=s.gravity, external_forces=list(self._external.values()), name=s.name)
+                     gravity=s.gravity, external_forces=list(self._external.values()), name=s.name,
+                     contact_model=s.contact_model)
