@@ -1,79 +1,18 @@
 """Optimality certificate of a diagram matching (compiled with numba).
 
-Matching two diagrams is a maximum-gain partial matching: pairing ``a_i`` with ``b_j`` instead of
-sending both to the diagonal gains ``w_ij = da_i^q + db_j^q - |a_i - b_j|^q``. As a circulation,
-the residual graph of a matching has a hub ``H`` (source and sink merged), arcs ``H -> a_i`` for
-free ``a_i`` and ``a_i -> H`` for matched ones, ``a_i -> b_j`` at cost ``-w_ij`` for unmatched
-pairs, ``b_j -> a_i`` at ``+w_ij`` for matched ones, ``b_j -> H`` for free ``b_j`` and
-``H -> b_j`` for matched ones. The matching is optimal exactly when that graph has no negative
-cycle, i.e. when potentials exist with every reduced cost ``>= 0``. The potentials are found on
-the arcs of the sparse candidate graph, then checked against *every* pair with a positive gain;
-violated arcs are added and the search repeated, so the final answer is proven optimal for the
-full problem (LP duality), not only for the candidate graph.
+The sparse assignment of :mod:`granfail.ph._lap` returns duals ``(u, v)`` (``v <= 0``, 0 on free
+columns) that prove optimality on its candidate graph. They prove it for the full problem (LP
+duality) once no pair outside the graph has a negative reduced cost
+``|a_i - b_j|^q - db_j^q - u_i - v_j``. Only pairs with a positive gain
+``da_i^q + db_j^q - |a_i - b_j|^q`` need checking (the others are never needed in an optimal
+matching: both points to the diagonal is no dearer). The kernel below finds the violated pairs,
+which the caller adds to the graph before solving again.
 """
 
 from __future__ import annotations
 
 import numba as nb
 import numpy as np
-
-
-@nb.njit(cache=True)
-def potentials(indptr, indices, cost, n_nodes, start, max_pops_per_node):
-    """Shortest distances from a virtual source joined to node ``v`` at cost ``start[v]`` (SPFA).
-
-    Any ``start`` gives feasible potentials when there is no negative cycle; a ``start`` that is
-    already nearly feasible (the assignment's own duals) makes the search short.
-
-    Parameters
-    ----------
-    indptr, indices, cost : CSR arrays of the arcs.
-    n_nodes : int
-    start : ndarray, shape (n_nodes,)
-    max_pops_per_node : int
-        The search gives up (``ok = False``) beyond this many queue pops per node, which happens
-        only when the graph has a negative cycle.
-
-    Returns
-    -------
-    pi : ndarray, shape (n_nodes,)
-    ok : bool
-    """
-    pi = start.copy()
-    in_queue = np.ones(n_nodes, np.bool_)
-    queue = np.empty(n_nodes, np.int64)
-    for k in range(n_nodes):
-        queue[k] = k
-    head = 0
-    size = n_nodes
-    pops = 0
-    limit = max_pops_per_node * n_nodes
-    # Improvements below this are rounding: diagram points share exact coordinates (births and
-    # deaths are edge weights), so zero-cost cycles are common and would otherwise cycle forever
-    # on errors of one ulp.
-    scale = 0.0
-    for k in range(cost.size):
-        if abs(cost[k]) > scale:
-            scale = abs(cost[k])
-    eps = 1e-14 * scale
-    while size > 0:
-        x = queue[head]
-        head = (head + 1) % n_nodes
-        size -= 1
-        in_queue[x] = False
-        pops += 1
-        if pops > limit:
-            return pi, False
-        for k in range(indptr[x], indptr[x + 1]):
-            y = indices[k]
-            nd = pi[x] + cost[k]
-            if nd < pi[y] - eps:
-                pi[y] = nd
-                if not in_queue[y]:
-                    in_queue[y] = True
-                    queue[(head + size) % n_nodes] = y
-                    size += 1
-    return pi, True
 
 
 @nb.njit(cache=True)

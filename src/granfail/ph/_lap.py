@@ -1,11 +1,19 @@
-"""Sparse linear assignment (minimum-cost perfect matching), compiled with numba.
+"""Sparse rectangular assignment for diagram matching (compiled with numba).
 
-Shortest augmenting paths (Hungarian method with Dijkstra, as in Jonker-Volgenant): column
-reduction gives a dual-feasible start that already assigns most rows when the two diagrams are
-close (each point's nearest partner is usually its match), then each free row is assigned along a
-shortest path in reduced costs found with a binary heap, which for close diagrams stops after a
-few steps. The column potentials ``v`` and the implied row potentials
-``u_i = c(i, x_i) - v(x_i)`` are returned: they are the dual certificate the caller checks.
+Matching diagram ``a`` (``n`` points) to diagram ``b`` (``m`` points) with the diagonal allowed is
+an assignment of the rows ``a_i`` only: row ``i`` takes a point ``b_j`` at cost
+``|a_i - b_j|^q - db_j^q`` (what the pair costs beyond sending ``b_j`` to the diagonal) or its own
+diagonal column ``m + i`` at ``da_i^q``; columns left free cost nothing, and ``sum db^q`` is added
+back. Every row is assigned, columns at most once. With ``n`` rows instead of the ``n + m`` of
+the square formulation, and a private column that is always free for a free row, shortest
+augmenting paths stay short.
+
+The solver is the Hungarian method with Dijkstra (as in Jonker-Volgenant): a row-minimum start
+(dual feasible with column potentials 0) assigns every row whose cheapest column nobody else took,
+then each remaining row is assigned along a shortest path in reduced costs. Only settled columns,
+which are matched, change potential, so free columns keep ``v = 0`` and the duals ``(u, v)``
+returned (``v <= 0``, reduced costs ``>= 0``, tight on the assignment) prove optimality on the
+graph given; the caller checks them against every pair.
 """
 
 from __future__ import annotations
@@ -52,80 +60,79 @@ def _heap_pop(hk, hv, size):
 
 
 @nb.njit(cache=True)
-def sparse_lap(indptr, indices, cost, n, warm, col_init, v_init):
-    """Minimum-cost perfect matching of an ``n x n`` sparse bipartite graph given in CSR form.
+def diagram_rows(n, m, ia, ib, pair_cost, da_q):
+    """CSR rows of the rectangular problem: row ``i`` holds its pairs ``(i, ib)`` at ``pair_cost``
+    (``|a_i - b_j|^q - db_j^q``), then its diagonal column ``m + i`` at ``da_q[i]``."""
+    indptr = np.zeros(n + 1, np.int64)
+    for e in range(ia.size):
+        indptr[ia[e] + 1] += 1
+    for i in range(n):
+        indptr[i + 1] += indptr[i] + 1
+    fill = indptr[:n].copy()
+    indices = np.empty(indptr[n], np.int64)
+    cost = np.empty(indptr[n])
+    for e in range(ia.size):
+        r = ia[e]
+        indices[fill[r]] = ib[e]
+        cost[fill[r]] = pair_cost[e]
+        fill[r] += 1
+    for i in range(n):
+        indices[fill[i]] = m + i
+        cost[fill[i]] = da_q[i]
+    return indptr, indices, cost
+
+
+@nb.njit(cache=True)
+def rect_lap(indptr, indices, cost, v0, max_pops):
+    """Minimum-cost assignment of every row of a sparse ``n x n_cols`` problem (CSR rows).
 
     Parameters
     ----------
-    indptr, indices, cost : CSR arrays (rows -> columns).
-    n : int
-    warm : bool
-        Start from ``col_init`` and ``v_init`` (a previous solution on a subgraph): rows that
-        keep a non-negative reduced cost on all their edges stay assigned, the others are freed
-        and re-augmented, so adding a few edges costs a few augmentations.
-    col_init, v_init : ndarray, shape (n,)
-        Ignored unless ``warm``.
+    indptr, indices, cost : CSR arrays of the rows.
+    v0 : ndarray, shape (n_cols,)
+        Starting column potentials; zeros for an exact rectangular solve (free columns must end
+        at 0, and only settled, matched columns move).
+    max_pops : int
+        Work bound: the solve gives up (``ok = False``) after this many heap pops in total.
 
     Returns
     -------
     col_of_row : ndarray of int64, shape (n,)
-    v : ndarray, shape (n,)
-        Column potentials; reduced costs ``c(i, j) - u_i - v_j`` are >= 0 on every edge and 0 on
-        the matched ones.
+    u : ndarray, shape (n,)
+    v : ndarray, shape (n_cols,)
+        Duals: ``cost - u_i - v_j >= 0`` on every edge, 0 on the assigned ones, ``v <= 0`` and
+        ``v = 0`` on free columns.
+    pops : int
+        Heap pops used.
     ok : bool
-        False if some row could not be matched (the graph has no perfect matching).
+        False when a row has no edge left to a free column, or ``max_pops`` was reached.
     """
+    n = indptr.size - 1
     inf = np.inf
     col_of_row = np.full(n, -1, np.int64)
-    row_of_col = np.full(n, -1, np.int64)
-    if warm:
-        v = v_init.copy()
-        for i in range(n):
-            j = col_init[i]
-            ui = inf
-            for k in range(indptr[i], indptr[i + 1]):
-                if indices[k] == j:
-                    ui = cost[k] - v[j]
-            ok_row = ui < inf
-            if ok_row:
-                for k in range(indptr[i], indptr[i + 1]):
-                    if cost[k] - ui - v[indices[k]] < -1e-15 * (abs(cost[k]) + abs(v[indices[k]])):
-                        ok_row = False
-                        break
-            if ok_row:
-                col_of_row[i] = j
-                row_of_col[j] = i
-    else:
-        v = np.full(n, inf)
-        best_row = np.full(n, -1, np.int64)
-        for i in range(n):
-            for k in range(indptr[i], indptr[i + 1]):
-                j = indices[k]
-                if cost[k] < v[j]:
-                    v[j] = cost[k]
-                    best_row[j] = i
-        for j in range(n):
-            if v[j] == inf:
-                return col_of_row, v, False
-            i = best_row[j]
-            if col_of_row[i] < 0:
-                col_of_row[i] = j
-                row_of_col[j] = i
-    # Cost of each row's current edge, for the implied row potentials.
+    n_cols = v0.size
+    row_of_col = np.full(n_cols, -1, np.int64)
+    v = v0.copy()
+    u = np.zeros(n)
     row_cost = np.zeros(n)
+    # Row-minimum start: dual feasible; a row keeps its cheapest column if it is free.
     for i in range(n):
-        j = col_of_row[i]
-        if j >= 0:
-            for k in range(indptr[i], indptr[i + 1]):
-                if indices[k] == j:
-                    row_cost[i] = cost[k]
-    dist = np.full(n, inf)
-    pred = np.full(n, -1, np.int64)
-    done = np.zeros(n, np.bool_)
-    touched = np.empty(n, np.int64)
-    cap = indices.size + n
+        best, bj = inf, -1
+        for k in range(indptr[i], indptr[i + 1]):
+            if cost[k] - v[indices[k]] < best:
+                best, bj = cost[k] - v[indices[k]], indices[k]
+        if bj >= 0 and row_of_col[bj] < 0:
+            col_of_row[i] = bj
+            row_of_col[bj] = i
+            row_cost[i] = best + v[bj]
+    dist = np.full(n_cols, inf)
+    pred = np.full(n_cols, -1, np.int64)
+    done = np.zeros(n_cols, np.bool_)
+    touched = np.empty(n_cols, np.int64)
+    cap = indices.size + n_cols
     hk = np.empty(cap)
     hv = np.empty(cap, np.int64)
+    pops = 0
     for f in range(n):
         if col_of_row[f] >= 0:
             continue
@@ -145,6 +152,7 @@ def sparse_lap(indptr, indices, cost, n, warm, col_init, v_init):
         dend = 0.0
         while size > 0:
             dj, j, size = _heap_pop(hk, hv, size)
+            pops += 1
             if done[j] or dj > dist[j]:
                 continue
             if row_of_col[j] < 0:
@@ -166,14 +174,13 @@ def sparse_lap(indptr, indices, cost, n, warm, col_init, v_init):
                     dist[c] = nd
                     pred[c] = i
                     size = _heap_push(hk, hv, size, nd, c)
-        if end < 0:
-            return col_of_row, v, False
-        # Potentials of the settled columns move so that the new path is tight (JV update).
+        if end < 0 or pops > max_pops:
+            return col_of_row, u, v, pops, False
+        # Settled (matched) columns move so that the new path is tight; free columns keep v = 0.
         for t in range(nt):
             c = touched[t]
             if done[c]:
                 v[c] += dist[c] - dend
-        # Augment along the predecessor chain.
         j = end
         while True:
             i = pred[j]
@@ -191,67 +198,6 @@ def sparse_lap(indptr, indices, cost, n, warm, col_init, v_init):
             dist[c] = inf
             done[c] = False
             pred[c] = -1
-    return col_of_row, v, True
-
-
-@nb.njit(cache=True)
-def diagram_csr(n, m, ia, ib, dist_q, da_q, db_q, dpi, dpj):
-    """CSR arrays of the square diagram-matching problem, rows' columns in increasing order.
-
-    Rows ``0..n-1`` (points of ``a``) hold the pairs ``(ia, ib)`` (sorted by ``(ia, ib)``) at
-    ``dist_q``, then their diagonal column ``m + i`` at ``da_q[i]``; rows ``n + j`` (diagonal
-    copies of ``b``) hold column ``j`` at ``db_q[j]``, then the columns ``m + dpi`` of the
-    diagonal pairs with ``dpj == j`` (``(dpi, dpj)`` sorted by ``(dpi, dpj)``) at cost 0. The
-    same arrays as a global sort of all entries, built with counting sorts.
-    """
-    N = n + m
-    E = ia.size
-    F = dpi.size
-    indptr = np.zeros(N + 1, np.int64)
-    for e in range(E):
-        indptr[ia[e] + 1] += 1
     for i in range(n):
-        indptr[i + 1] += 1
-    for j in range(m):
-        indptr[n + j + 1] += 1
-    for f in range(F):
-        indptr[n + dpj[f] + 1] += 1
-    for r in range(N):
-        indptr[r + 1] += indptr[r]
-    fill = indptr[:N].copy()
-    indices = np.empty(indptr[N], np.int64)
-    cost = np.empty(indptr[N])
-    for e in range(E):
-        r = ia[e]
-        indices[fill[r]] = ib[e]
-        cost[fill[r]] = dist_q[e]
-        fill[r] += 1
-    for i in range(n):
-        indices[fill[i]] = m + i
-        cost[fill[i]] = da_q[i]
-        fill[i] += 1
-    for j in range(m):
-        r = n + j
-        indices[fill[r]] = j
-        cost[fill[r]] = db_q[j]
-        fill[r] += 1
-    for f in range(F):
-        r = n + dpj[f]
-        indices[fill[r]] = m + dpi[f]
-        cost[fill[r]] = 0.0
-        fill[r] += 1
-    return indptr, indices, cost
-
-
-@nb.njit(cache=True)
-def row_duals(indptr, indices, cost, col_of_row, v):
-    """Implied row potentials ``u_i = c(i, x_i) - v(x_i)`` of an assignment (matched edges tight)."""
-    n = col_of_row.size
-    u = np.empty(n)
-    for i in range(n):
-        j = col_of_row[i]
-        for k in range(indptr[i], indptr[i + 1]):
-            if indices[k] == j:
-                u[i] = cost[k] - v[j]
-                break
-    return u
+        u[i] = row_cost[i] - v[col_of_row[i]]
+    return col_of_row, u, v, pops, True

@@ -10,18 +10,13 @@ With ``essential="separate"`` they are points at infinite death: they can only b
 other, by birth (sorted order, optimal on a line), and the distance is infinite when the two
 diagrams have different numbers of them.
 
-The exact algorithm is an optimal assignment on a sparse graph (LAPJVsp, through SciPy). It is
-exact because of two facts about optimal matchings:
-
-1. A pair ``(a, b)`` with ``|a - b|^q > delta_a^q + delta_b^q`` is never needed: sending both to the
-   diagonal is cheaper. Only the pairs passing this test are candidate edges (found with a k-d tree
-   in the L-infinity metric), which for nearby diagrams (consecutive snapshots) is a few per point.
-2. In the usual square formulation (each diagram plus a diagonal copy of the other), the zero-cost
-   block joining the diagonal copies is dense, but an optimal solution that matches the pairs ``S``
-   can always complete the diagonal block with the transposes of ``S``; so that block needs only
-   the transposes of the candidate edges.
-
-The sparse problem therefore has the same optimum as the full one. The reported value is summed
+The exact algorithm (:func:`_exact_matching`) is an optimal assignment on a sparse candidate
+graph, proven optimal for the full problem by its duals, within a work bound past which POT's
+exact solver takes over (its cost is then POT's plus the bounded fast path). The candidates rest
+on one fact about optimal matchings: a pair ``(a, b)`` with ``|a - b|^q > delta_a^q + delta_b^q``
+is never needed (sending both to the diagonal is cheaper); the fast path starts from the nearest
+neighbours and, for the points on ``D = 0`` (most beta_1 points of a contact network), from the
+optimal alignment of their births (:mod:`granfail.ph._align`). The reported value is summed
 again from the original coordinates of the optimal matching.
 """
 
@@ -39,6 +34,12 @@ from .diagram import PersistenceDiagram
 
 ESSENTIAL_MODES: tuple[str, ...] = ("finite", "separate")
 METHODS: tuple[str, ...] = ("exact", "hera")
+#: Largest alignment table (cells) of the points on D = 0 (one byte each).
+MAX_ALIGN_CELLS = 50_000_000
+#: Fast-path work bound, heap pops per entry of the dense (n + 1) x (m + 1) problem.
+POP_BUDGET = 0.1
+#: Largest n * m solved on the complete pruned graph directly (the fast path's set-up costs more).
+SMALL_DENSE = 250_000
 
 
 
@@ -124,84 +125,52 @@ def _knn_candidates(a: np.ndarray, b: np.ndarray, da: np.ndarray, db: np.ndarray
     return merge_knn_pairs(a, b, da, db, float(q), idx[0], idx[1])
 
 
-def _solve_sparse(a, b, da, db, q, ia, ib, diag_i, diag_j, warm=None):
-    """Optimal assignment of the square sparse formulation.
+def _line_candidates(a: np.ndarray, b: np.ndarray, q: float, width: int):
+    """Pairs within ``width`` ranks of the optimal alignment of the points on ``D = 0``
+    (:mod:`granfail.ph._align`), when the alignment's table fits ``MAX_ALIGN_CELLS``."""
+    from ._align import align_line
 
-    Rows: points of ``a``, then diagonal copies of the points of ``b``; columns: points of ``b``,
-    then diagonal copies of the points of ``a``. Returns the column of each row and the duals
-    ``(u, v)``.
-    """
-    from ._lap import diagram_csr, row_duals, sparse_lap
+    la, lb = np.flatnonzero(a[:, 1] == 0.0), np.flatnonzero(b[:, 1] == 0.0)
+    empty = np.zeros(0, np.int64)
+    if la.size == 0 or lb.size == 0 or la.size * lb.size > MAX_ALIGN_CELLS:
+        return empty, empty
+    oa = la[np.argsort(a[la, 0], kind="stable")]
+    ob = lb[np.argsort(b[lb, 0], kind="stable")]
+    partner = align_line(a[oa, 0], b[ob, 0], float(q))
+    has = partner >= 0
+    rows, ranks = oa[has], partner[has]
+    shifts = np.arange(-width, width + 1)
+    ia = np.repeat(rows, shifts.size)
+    ib = ob[np.clip((ranks[:, None] + shifts[None, :]).ravel(), 0, ob.size - 1)]
+    return ia, ib
+
+
+def _solve_rect(a, b, da_q, db_q, q, ia, ib, max_pops):
+    """Assignment of the rectangular problem of :mod:`granfail.ph._lap` on the pairs ``(ia, ib)``."""
+    from ._lap import diagram_rows, rect_lap
 
     n, m = a.shape[0], b.shape[0]
-    if ia.size > 1 and not np.all(ia[1:] * m + ib[1:] > ia[:-1] * m + ib[:-1]):
-        key = _unique_keys(ia * m + ib)
-        ia, ib = key // m, key % m
-    if diag_i.size:
-        dkey = _unique_keys(np.concatenate([ia, diag_i]) * m + np.concatenate([ib, diag_j]))
-        dpi, dpj = dkey // m, dkey % m
-    else:
-        dpi, dpj = ia, ib
-    dist = np.max(np.abs(a[ia] - b[ib]), axis=1)
-    indptr, indices, cost = diagram_csr(n, m, ia.astype(np.int64), ib.astype(np.int64), dist**q,
-                                        da**q, db**q, dpi.astype(np.int64), dpj.astype(np.int64))
-    if warm is None:
-        z = np.zeros(n + m, np.int64)
-        col_of_row, v, ok = sparse_lap(indptr, indices, cost, n + m, False, z, z.astype(float))
-    else:
-        col_of_row, v, ok = sparse_lap(indptr, indices, cost, n + m, True, warm[0], warm[1])
-    if not ok:  # cannot happen: all points to the diagonal is always a perfect matching
-        raise RuntimeError("internal error: the sparse diagram-matching graph has no perfect matching")
-    # Implied row duals: the matched edges are tight.
-    u = row_duals(indptr, indices, cost, col_of_row, v)
-    return col_of_row, u, v
+    pair = np.max(np.abs(a[ia] - b[ib]), axis=1) ** q - db_q[ib]
+    indptr, indices, cost = diagram_rows(n, m, ia, ib, pair, da_q)
+    # Potentials 0: free columns must keep v = 0 (complementary slackness of the rectangular LP).
+    return rect_lap(indptr, indices, cost, np.zeros(n + m), max_pops)
 
 
-def _residual_graph(n, m, ia, ib, gain, matched_a, matched_b, pair_matched):
-    """CSR arcs of the residual graph of :mod:`granfail.ph._certify` (node 0 is the hub)."""
-    A = 1 + np.arange(n)
-    B = 1 + n + np.arange(m)
-    free_a, free_b = matched_a < 0, matched_b < 0
-    hub_a = np.where(free_a, 0, A), np.where(free_a, A, 0)
-    hub_b = np.where(free_b, B, 0), np.where(free_b, 0, B)
-    src = np.concatenate([hub_a[0], hub_b[0], np.where(pair_matched, 1 + n + ib, 1 + ia)])
-    dst = np.concatenate([hub_a[1], hub_b[1], np.where(pair_matched, 1 + ia, 1 + n + ib)])
-    cost = np.concatenate([np.zeros(n + m), np.where(pair_matched, gain, -gain)])
-    order = np.argsort(src, kind="stable")
-    indptr = np.zeros(n + m + 2, np.int64)
-    np.cumsum(np.bincount(src, minlength=n + m + 1), out=indptr[1:])
-    return indptr, dst[order].astype(np.int64), cost[order]
-
-
-def _warm_potentials(n, m, col_of_row, u, v, da_q, db_q):
-    """Residual-graph potentials ``(hub, a, b)`` derived from the assignment duals.
-
-    In max-gain form the duals are ``y_i = da_i^q - u_i + U`` and ``z_j = db_j^q - v_j - U``
-    (potentials ``y`` for the points of ``a``, ``-z`` for those of ``b``, 0 for the hub), with the
-    constant ``U`` that the sparse diagonal block leaves free; they are only a warm start, the
-    search of :func:`granfail.ph._certify.potentials` repairs what they miss.
-    """
-    ma = col_of_row[:n] < m
-    mb = np.zeros(m, bool)
-    mb[col_of_row[:n][ma]] = True
-    ua, vb = u[:n], v[:m]
-    lo = max(np.max(db_q[~mb] - vb[~mb], initial=-np.inf), np.max(ua[ma] - da_q[ma], initial=-np.inf))
-    hi = min(np.min(ua[~ma] - da_q[~ma], initial=np.inf), np.min(db_q[mb] - vb[mb], initial=np.inf))
-    U = 0.5 * (lo + hi) if np.isfinite(lo) and np.isfinite(hi) else (lo if np.isfinite(lo) else hi)
-    U = 0.0 if not np.isfinite(U) else U
-    return np.concatenate([[0.0], da_q - ua + U, -(db_q - vb - U)])
-
-
-def _exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 24,
-                    max_rounds: int = 12) -> tuple[float, np.ndarray]:
+def _exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_rounds: int = 4,
+                    line_width: int = 2) -> tuple[float, np.ndarray]:
     """Optimal total cost ``sum cost^q`` and the matching (rows ``[ia, ib]``, -1 = diagonal).
 
-    Solves on the k-nearest-neighbour candidate graph, then proves optimality on the full
-    problem with the certificate of :mod:`granfail.ph._certify`; the pairs that violate it are
-    added to the candidates and the assignment is solved again. If no proof is reached in
-    ``max_rounds``, it solves on the provably sufficient pruned graph instead.
+    Fast path: solve on a sparse candidate graph (``k`` nearest neighbours both ways, and the
+    pairs near the optimal alignment of the points on ``D = 0``), then prove optimality on the
+    full problem with the duals (every pair with a positive gain is checked, see
+    :func:`granfail.ph._certify.gain_violations_bucketed`); the violated pairs are added and the
+    problem solved again, at most ``max_rounds`` times and within a bounded number of heap
+    operations. Past that bound the problem goes to POT's exact solver (:mod:`granfail.ph._dense`), so the extra cost over POT is bounded; without POT
+    (or for diagrams too large for a dense matrix), to the sparse solve on the provably
+    sufficient pruned graph.
     """
-    from ._certify import gain_violations_bucketed, potentials
+    from ._certify import gain_violations_bucketed
+    from ._dense import MAX_DENSE_ENTRIES, pot_available, pot_matching
 
     n, m = a.shape[0], b.shape[0]
     da = 0.5 * np.abs(a[:, 0] - a[:, 1])
@@ -211,39 +180,53 @@ def _exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 24,
                                 np.stack([np.full(m, -1), np.arange(m)], 1)]).astype(np.int64)
         return math.fsum(np.concatenate([da, db]) ** q), match
     da_q, db_q = da**q, db**q
-    tol = 1e-12 * max(float(da_q.max()), float(db_q.max()), 1e-300)
+    tol = 1e-14 * max(float(da_q.max()), float(db_q.max()), 1e-300)
+    if n * m <= SMALL_DENSE:
+        # Small diagrams: every pair with a positive gain, one solve, no certificate needed.
+        d = np.maximum(np.abs(a[:, None, 0] - b[None, :, 0]), np.abs(a[:, None, 1] - b[None, :, 1])) ** q
+        ia, ib = np.nonzero(d <= da_q[:, None] + db_q[None, :])
+        col_of_row = _solve_rect(a, b, da_q, db_q, q, ia, ib, 1 << 62)[0]
+        return _total(a, b, da, db, q, col_of_row)
+    dense_ok = (n + 1) * (m + 1) <= MAX_DENSE_ENTRIES and pot_available()
+    # Work bound of the fast path, in heap pops: POT's network simplex costs at least a few
+    # operations per entry of the (n + 1) x (m + 1) matrix; this keeps the fast path a small
+    # fraction of that (measured in benchmarks/ph.py).
+    budget = int(POP_BUDGET * (n + 1) * (m + 1)) + 10 * (n + m) if dense_ok else 1 << 62
     ia, ib = _knn_candidates(a, b, da, db, q, k)
-    empty = np.zeros(0, np.int64)
-    certified = False
-    warm = None
+    if max_rounds > 0:
+        la, lb = _line_candidates(a, b, q, line_width)
+        ia, ib = np.concatenate([ia, la]), np.concatenate([ib, lb])
+    col_of_row = None
     for _ in range(max_rounds):
         key = _unique_keys(ia * m + ib)
         ia, ib = key // m, key % m
-        col_of_row, u, v = _solve_sparse(a, b, da, db, q, ia, ib, empty, empty, warm)
-        warm = (col_of_row, v)
-        matched_a = np.where(col_of_row[:n] < m, col_of_row[:n], -1)
-        matched_b = np.full(m, -1, np.int64)
-        matched_b[matched_a[matched_a >= 0]] = np.flatnonzero(matched_a >= 0)
-        gain = da_q[ia] + db_q[ib] - np.max(np.abs(a[ia] - b[ib]), axis=1) ** q
-        indptr, indices, cost = _residual_graph(n, m, ia, ib, gain, matched_a, matched_b,
-                                                matched_a[ia] == ib)
-        start = _warm_potentials(n, m, col_of_row, u, v, da_q, db_q)
-        pi, ok = potentials(indptr, indices, cost, n + m + 1, start, 1000)
-        if not ok:  # cannot happen for an optimal assignment; take the safe path
+        col, u, v, pops, ok = _solve_rect(a, b, da_q, db_q, q, ia, ib, budget)
+        budget -= pops
+        if not ok:
             break
-        vi, vj = gain_violations_bucketed(a, b, da_q, db_q, q, pi[1:1 + n], pi[1 + n:], tol, 32, 16)
+        # Reduced cost of a pair: d^q - db_j^q - u_i - v_j; in the kernel's terms alpha = u, beta = db^q + v.
+        vi, vj = gain_violations_bucketed(a, b, da_q, db_q, q, da_q - u, v[:m], tol, 16, 16)
         if vi.size == 0:
-            certified = True
+            col_of_row = col
             break
+        budget -= vi.size
         ia, ib = np.concatenate([ia, vi]), np.concatenate([ib, vj])
-    if not certified:
+    if col_of_row is None and dense_ok:
+        col_of_row = pot_matching(a, b, q)
+    if col_of_row is None:
         ia, ib, _ = _candidates(a, b, da, db, q)
-        col_of_row = _solve_sparse(a, b, da, db, q, ia, ib, empty, empty)[0]
-    c = col_of_row
-    # Rows 0..n-1 are the points of a: matched to b (col < m) or to the diagonal.
-    ra, ca = np.arange(n), c[:n]
-    to_b = ca < m
-    matched = np.stack([ra[to_b], ca[to_b]], axis=1)
+        col_of_row, _, _, _, ok = _solve_rect(a, b, da_q, db_q, q, ia, ib, 1 << 62)
+        if not ok:  # cannot happen: every row has its own diagonal column
+            raise RuntimeError("internal error: the diagram assignment found no complete matching")
+    return _total(a, b, da, db, q, col_of_row)
+
+
+def _total(a, b, da, db, q, c):
+    """Cost ``sum cost^q`` (summed again from the coordinates) and matching of an assignment."""
+    n, m = a.shape[0], b.shape[0]
+    ra = np.arange(n)
+    to_b = c < m
+    matched = np.stack([ra[to_b], c[to_b]], axis=1)
     pair_cost = np.max(np.abs(a[matched[:, 0]] - b[matched[:, 1]]), axis=1) ** q
     a_diag = ra[~to_b]
     b_diag = np.setdiff1d(np.arange(m), matched[:, 1])
