@@ -5,9 +5,14 @@ Measures, on synthetic packings (``granfail.network.synthetic``):
 1. diagrams (beta_0, beta_1) of networks of 2,500, 25,000 and 100,000 beads;
 2. exact d_W2 between the diagrams of consecutive snapshots, side by side with GUDHI's POT-based
    exact distance (and hera's approximation) at 2,500 beads;
-3. the full time-series analysis of a 200-snapshot run of 2,500 beads.
+3. the full time-series analysis of a 200-snapshot run of 2,500 beads;
+4. (issue 12) exact d_W2 on a real run: every consecutive pair of pull snapshots, beta_0 and
+   beta_1, whole bed and the five SPEC slabs, against POT (GUDHI), interleaved pair by pair, and
+   the pairs 10 F_0 apart (diagrams that moved a lot). The diagrams come from a demo run, cached
+   in ``benchmarks/data/ph_real_run_diagrams.npz`` (``--run RUN.h5`` recomputes them from a run).
 
-Run: ``python benchmarks/ph.py [--quick]``; writes ``benchmarks/results/ph.json``.
+Run: ``python benchmarks/ph.py [--quick] [--real-only] [--run RUN.h5]``; writes
+``benchmarks/results/ph.json`` (``--real-only`` replaces only the real-run records).
 """
 
 from __future__ import annotations
@@ -24,6 +29,11 @@ import numpy as np
 from granfail.network import ContactNetwork
 from granfail.network.synthetic import evolve, synthetic_run, synthetic_snapshot
 from granfail.ph import analyse_run, diagrams, wasserstein
+
+from machine import cpu_model
+
+REAL_RUN_CACHE = Path(__file__).parent / "data" / "ph_real_run_diagrams.npz"
+REGIONS = ("whole", "slab0", "slab1", "slab2", "slab3", "slab4")
 
 
 def best_of(fn, repeat: int) -> tuple[float, object]:
@@ -88,19 +98,110 @@ def bench_series(n_snapshots, n, drift, workers):
                 columns=len(table.names))
 
 
+def real_run_diagrams(run: str | None) -> dict[str, np.ndarray]:
+    """Diagrams (B, D rows; essential classes at D = 0) of every snapshot, whole bed and SPEC slabs,
+    keys ``s{k}_{region}_d{dim}``, plus ``F_p`` (in F_0); cached in ``REAL_RUN_CACHE``."""
+    if run is None and REAL_RUN_CACHE.exists():
+        with np.load(REAL_RUN_CACHE) as z:
+            return {k: z[k] for k in z.files}
+    if run is None:
+        raise SystemExit(f"no cached diagrams ({REAL_RUN_CACHE}); make a run (granfail run --preset demo "
+                         "--out DIR) and pass --run DIR/run.h5")
+    from granfail.network import SPEC_SLAB_EDGES
+    from granfail.runfile import RunFile
+
+    rf = RunFile(run)
+    info = rf.snapshot_info()
+    out = {"F_p": np.array([float(i.get("F_p", np.nan)) for i in info])}
+    for k in range(len(info)):
+        net = ContactNetwork.from_snapshot(rf.snapshot(k))
+        subs = [net, *net.slabs(SPEC_SLAB_EDGES, rf.geometry["intruder_diameter"])]
+        for region, sub in zip(REGIONS, subs):
+            for dim, dg in enumerate(diagrams(sub, maxdim=1)):
+                out[f"s{k}_{region}_d{dim}"] = dg.as_array()
+    REAL_RUN_CACHE.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(REAL_RUN_CACHE, **out)
+    return out
+
+
+def bench_real_run(dg: dict[str, np.ndarray], far: float, max_pairs: int | None) -> list[dict]:
+    """Ours against POT on consecutive pairs (and pairs ``far`` F_0 apart), interleaved."""
+    import gudhi.wasserstein
+
+    cpu = cpu_model()
+    fp = dg["F_p"]
+    ns = fp.size
+    pairs = [("real_run_consecutive", k, k + 1) for k in range(ns - 1)][:max_pairs]
+    for k in range(ns):
+        later = np.flatnonzero(fp >= fp[k] + far)
+        if later.size and (k % 4 == 0):
+            pairs.append(("real_run_far", k, int(later[0])))
+    wasserstein(np.array([[2.0, 1.0]]), np.array([[2.5, 1.0]]))  # compile (numba cache) once
+    rows = []
+    for case, i, j in pairs:
+        for region in REGIONS:
+            for dim in (0, 1):
+                a, b = dg[f"s{i}_{region}_d{dim}"], dg[f"s{j}_{region}_d{dim}"]
+                t = time.perf_counter()
+                w = wasserstein(a, b)
+                ours = time.perf_counter() - t
+                t = time.perf_counter()
+                ref = gudhi.wasserstein.wasserstein_distance(-a, -b, order=2, internal_p=np.inf)
+                pot = time.perf_counter() - t
+                rows.append(dict(case=case, region=region, dim=dim, snapshots=[i, j],
+                                 F_p=[float(fp[i]), float(fp[j])], n_points=[len(a), len(b)], ours_s=ours,
+                                 pot_s=pot, ratio=pot / ours, d_w2=w, d_w2_pot=float(ref),
+                                 max_abs_error=abs(w - float(ref)), cpu=cpu))
+        print(f"{case} {i}->{j} done; whole beta_1 {rows[-11]['n_points']} ours {rows[-11]['ours_s']:.3f} s "
+              f"POT {rows[-11]['pot_s']:.3f} s", flush=True)
+    return rows
+
+
+def summarise_real_run(rows: list[dict]) -> list[dict]:
+    """Median and worst ratio against POT and the largest error, per case, region and dimension."""
+    out = []
+    for case in dict.fromkeys(r["case"] for r in rows):
+        for region in REGIONS:
+            for dim in (0, 1):
+                sel = [r for r in rows if r["case"] == case and r["region"] == region and r["dim"] == dim]
+                if not sel:
+                    continue
+                ratio = np.array([r["ratio"] for r in sel])
+                s = dict(case=case, region=region, dim=dim, pairs=len(sel),
+                         n_points=int(np.median([np.mean(r["n_points"]) for r in sel])),
+                         ours_s=float(np.median([r["ours_s"] for r in sel])),
+                         pot_s=float(np.median([r["pot_s"] for r in sel])),
+                         ratio=float(np.median(ratio)), worst_ratio=float(ratio.min()),
+                         max_abs_error=max(r["max_abs_error"] for r in sel), cpu=sel[0]["cpu"])
+                out.append(s)
+                print(f"{case:<22} {region:<6} beta_{dim}  {s['pairs']:>3} pairs  ~{s['n_points']:>5} points  "
+                      f"median {s['ratio']:5.2f}x  worst {s['worst_ratio']:5.2f}x  max |err| "
+                      f"{s['max_abs_error']:.1e}", flush=True)
+    return out
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="small sizes, one repeat (a smoke run)")
     p.add_argument("--out", default=str(Path(__file__).parent / "results" / "ph.json"))
+    p.add_argument("--real-only", action="store_true", help="only the real-run case (other records are kept)")
+    p.add_argument("--run", help="run file whose pull snapshots make the real-run case (default: the cache)")
+    p.add_argument("--far", type=float, default=10.0, help="F_p gap (F_0) of the far pairs of the real run")
     args = p.parse_args()
     quick = args.quick
-    result = dict(
-        machine=dict(platform=platform.platform(), processor=platform.processor(), cpus=os.cpu_count(),
-                     python=platform.python_version(), load_average_at_start=os.getloadavg()),
-        diagrams=bench_diagrams([2500] if quick else [2500, 25000, 100000], 1 if quick else 5),
-        distances=bench_distances(2500, [0.01] if quick else [0.01, 0.05], 1 if quick else 3),
-        series=bench_series(10 if quick else 200, 2500, 0.01, os.cpu_count() or 1),
-    )
+    out = Path(args.out)
+    result = json.loads(out.read_text()) if args.real_only and out.exists() else {}
+    result["machine"] = dict(platform=platform.platform(), processor=platform.processor(), cpu=cpu_model(),
+                             cpus=os.cpu_count(), python=platform.python_version(),
+                             load_average_at_start=os.getloadavg())
+    if not args.real_only:
+        result.update(
+            diagrams=bench_diagrams([2500] if quick else [2500, 25000, 100000], 1 if quick else 5),
+            distances=bench_distances(2500, [0.01] if quick else [0.01, 0.05], 1 if quick else 3),
+            series=bench_series(10 if quick else 200, 2500, 0.01, os.cpu_count() or 1),
+        )
+    records = bench_real_run(real_run_diagrams(args.run), args.far, 3 if quick else None)
+    result["real_run"] = dict(summary=summarise_real_run(records), records=records)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(result, indent=2))
     print(f"wrote {args.out}")

@@ -82,6 +82,8 @@ def _parser() -> argparse.ArgumentParser:
                     help="thresholds theta for beta_k and S_c (units of the mean normal force)")
     an.add_argument("--weight", choices=["normal", "tangential", "total"], default="normal")
     an.add_argument("--workers", type=int, help="worker processes")
+    an.add_argument("--no-whole-distance", action="store_true",
+                    help="skip the whole-bed d_W2 series (columns dW0, dW1; the slabs' are always computed)")
 
     ex = sub.add_parser("export", help="write a run's snapshots as VTK files for ParaView (open DIR/run.pvd)")
     ex.add_argument("run_file")
@@ -269,10 +271,19 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
                           "normal force)")
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers {args.workers}: must be at least 1")
+    import time
+
+    start = time.perf_counter()
+
+    def progress(stage: str, done: int, total: int) -> None:
+        # One status line on stderr, rewritten in place; stdout keeps the result line only.
+        print(f"\r{stage}: {done}/{total} ({time.perf_counter() - start:.0f} s)", end="" if done < total else "\n",
+              file=sys.stderr, flush=True)
+
     table = analyse_run_file(rf, csv=args.csv, workers=args.workers, thresholds=tuple(args.thresholds),
-                             weight=args.weight)
-    print(f"analysed {len(table)} snapshots -> {args.run_file}:analysis/ph_series"
-          + (f" and {args.csv}" if args.csv else ""))
+                             weight=args.weight, whole_distance=not args.no_whole_distance, progress=progress)
+    print(f"analysed {len(table)} snapshots in {time.perf_counter() - start:.1f} s -> "
+          f"{args.run_file}:analysis/ph_series" + (f" and {args.csv}" if args.csv else ""))
     return EXIT_OK
 
 

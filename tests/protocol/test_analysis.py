@@ -42,8 +42,15 @@ def test_cli_analyse(small_run, tmp_path, capsys):
     copy = tmp_path / "run.h5"
     shutil.copy(path, copy)
     assert main(["analyse", str(copy), "--csv", str(tmp_path / "t.csv"), "--workers", "1"]) == 0
-    assert "analysed" in capsys.readouterr().out
+    out = capsys.readouterr()
+    assert "analysed" in out.out and " s -> " in out.out  # reports its own time
+    assert "diagrams:" in out.err and "distances:" in out.err  # progress on stderr
     assert (tmp_path / "t.csv").exists()
+    # The whole-bed d_W2 series is computed by default (NaN only in the first row).
+    with h5py.File(copy, "r") as f:
+        for k in (0, 1):
+            d = f[f"analysis/ph_series/dW{k}"][()]
+            assert np.isnan(d[0]) and np.all(np.isfinite(d[1:]))
     with pytest.raises(SystemExit):
         main(["analyse"])
 

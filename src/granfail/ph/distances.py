@@ -39,7 +39,9 @@ MAX_ALIGN_CELLS = 50_000_000
 #: Fast-path work bound, heap pops per entry of the dense (n + 1) x (m + 1) problem.
 POP_BUDGET = 0.1
 #: Largest n * m solved on the complete pruned graph directly (the fast path's set-up costs more).
-SMALL_DENSE = 250_000
+SMALL_DENSE = 10_000
+#: Largest n * m handed to POT at once when it is installed (see _exact_matching).
+DIRECT_POT = 250_000
 
 
 
@@ -157,7 +159,7 @@ def _solve_rect(a, b, da_q, db_q, q, ia, ib, max_pops):
 
 
 def _exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_rounds: int = 4,
-                    line_width: int = 2) -> tuple[float, np.ndarray]:
+                    line_width: int = 2, use_pot: bool = True) -> tuple[float, np.ndarray]:
     """Optimal total cost ``sum cost^q`` and the matching (rows ``[ia, ib]``, -1 = diagonal).
 
     Fast path: solve on a sparse candidate graph (``k`` nearest neighbours both ways, and the
@@ -167,7 +169,7 @@ def _exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_roun
     problem solved again, at most ``max_rounds`` times and within a bounded number of heap
     operations. Past that bound the problem goes to POT's exact solver (:mod:`granfail.ph._dense`), so the extra cost over POT is bounded; without POT
     (or for diagrams too large for a dense matrix), to the sparse solve on the provably
-    sufficient pruned graph.
+    sufficient pruned graph. ``use_pot=False`` never calls POT (tests of the solver itself).
     """
     from ._certify import gain_violations_bucketed
     from ._dense import MAX_DENSE_ENTRIES, pot_available, pot_matching
@@ -181,13 +183,19 @@ def _exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_roun
         return math.fsum(np.concatenate([da, db]) ** q), match
     da_q, db_q = da**q, db**q
     tol = 1e-14 * max(float(da_q.max()), float(db_q.max()), 1e-300)
+    dense_ok = use_pot and (n + 1) * (m + 1) <= MAX_DENSE_ENTRIES and pot_available()
+    if dense_ok and n * m <= DIRECT_POT:
+        # Measured: below this size the fast path's fixed set-up (trees, alignment, kernels) costs
+        # more than POT itself, so the bound "never much slower than POT" needs POT here.
+        col_of_row = pot_matching(a, b, q)
+        if col_of_row is not None:
+            return _total(a, b, da, db, q, col_of_row)
     if n * m <= SMALL_DENSE:
         # Small diagrams: every pair with a positive gain, one solve, no certificate needed.
         d = np.maximum(np.abs(a[:, None, 0] - b[None, :, 0]), np.abs(a[:, None, 1] - b[None, :, 1])) ** q
         ia, ib = np.nonzero(d <= da_q[:, None] + db_q[None, :])
         col_of_row = _solve_rect(a, b, da_q, db_q, q, ia, ib, 1 << 62)[0]
         return _total(a, b, da, db, q, col_of_row)
-    dense_ok = (n + 1) * (m + 1) <= MAX_DENSE_ENTRIES and pot_available()
     # Work bound of the fast path, in heap pops: POT's network simplex costs at least a few
     # operations per entry of the (n + 1) x (m + 1) matrix; this keeps the fast path a small
     # fraction of that (measured in benchmarks/ph.py).

@@ -15,7 +15,7 @@ import os
 from .._processes import process_context as _process_context
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-from typing import Iterable, Sequence
+from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -42,7 +42,7 @@ class AnalysisOptions:
     length_scale: float | None = None
     maxdim: int = 1
     order: float = 2.0
-    whole_distance: bool = False
+    whole_distance: bool = True
 
 
 @dataclass
@@ -142,12 +142,33 @@ def _distance_one(args) -> list[list[float]]:
     return out
 
 
+def _map(fn, jobs: list, serial: bool, workers: int, stage: str, progress) -> list:
+    """``[fn(j) for j in jobs]``, in worker processes unless ``serial``, reporting progress in order."""
+    out = []
+    if serial:
+        it = map(fn, jobs)
+        for r in it:
+            out.append(r)
+            if progress is not None:
+                progress(stage, len(out), len(jobs))
+        return out
+    # Pairs one by one: a whole-bed distance takes seconds, so progress should move per pair.
+    chunk = 1 if stage == "distances" else max(1, len(jobs) // (4 * workers))
+    with ProcessPoolExecutor(mp_context=_process_context(), max_workers=workers) as ex:
+        for r in ex.map(fn, jobs, chunksize=chunk):
+            out.append(r)
+            if progress is not None:
+                progress(stage, len(out), len(jobs))
+    return out
+
+
 def analyse_run(snapshots: Iterable, pull_forces: Sequence[float] | np.ndarray | None = None, *,
                 thresholds: Sequence[float] = (0.5, 1.0, 2.5), weight: str = "normal",
                 normalise: str | float = "mean_normal", include_walls: bool = False,
                 rattlers: str = "keep", slab_edges: Sequence[float] = SPEC_SLAB_EDGES,
                 length_scale: float | None = None, maxdim: int = 1, order: float = 2.0,
-                whole_distance: bool = False, workers: int | None = None, serial_below: int = 8) -> Table:
+                whole_distance: bool = True, workers: int | None = None, serial_below: int = 8,
+                progress: Callable[[str, int, int], None] | None = None) -> Table:
     """Analyse a run into a table of persistence measures, one row per snapshot.
 
     Parameters
@@ -169,13 +190,16 @@ def analyse_run(snapshots: Iterable, pull_forces: Sequence[float] | np.ndarray |
     order : float
         Wasserstein degree of the consecutive-snapshot distances.
     whole_distance : bool
-        Also compute the distance for the whole network (column ``dW{k}``, else NaN): the
-        costliest column (the whole network's beta_1 diagram has thousands of points), and not
-        a SPEC measure, so off by default.
+        Also compute the distance for the whole network (column ``dW{k}``, else NaN). On by
+        default; the costliest column (the whole bed's beta_1 diagram has thousands of points,
+        about as long as POT's exact solver on it, see BENCHMARKS.md), so it can be switched off.
     workers : int, optional
         Worker processes (default: ``os.cpu_count()``); 1 runs serially.
     serial_below : int
         Runs serially when there are fewer snapshots than this (process start-up would dominate).
+    progress : callable, optional
+        Called as ``progress(stage, done, total)`` after each snapshot (stage ``"diagrams"``) and
+        each consecutive pair (stage ``"distances"``).
 
     Returns
     -------
@@ -201,17 +225,9 @@ def analyse_run(snapshots: Iterable, pull_forces: Sequence[float] | np.ndarray |
         raise ConfigError(f"workers = {workers!r}; must be >= 1")
     serial = workers == 1 or n < serial_below
     jobs = [(s, opt) for s in snaps]
-    if serial:
-        results = [_analyse_one(j) for j in jobs]
-    else:
-        with ProcessPoolExecutor(mp_context=_process_context(), max_workers=workers) as ex:
-            results = list(ex.map(_analyse_one, jobs, chunksize=max(1, n // (4 * workers))))
+    results = _map(_analyse_one, jobs, serial, workers, "diagrams", progress)
     pair_jobs = [(results[k - 1][1], results[k][1], opt.order, opt.whole_distance) for k in range(1, n)]
-    if serial:
-        dists = [_distance_one(j) for j in pair_jobs]
-    else:
-        with ProcessPoolExecutor(mp_context=_process_context(), max_workers=workers) as ex:
-            dists = list(ex.map(_distance_one, pair_jobs, chunksize=max(1, n // (4 * workers))))
+    dists = _map(_distance_one, pair_jobs, serial, workers, "distances", progress)
     cols: dict[str, np.ndarray] = {"time": np.array([r[0]["time"] for r in results]),
                                    "step": np.array([int(r[0]["step"]) for r in results], dtype=np.int64),
                                    "F_p": fp}
