@@ -112,16 +112,21 @@ def pack(prep: str, youngs: float, seed: int, dt: float | None = None, group: st
     return Variant(name, group, prep, youngs, seed, dt, PACK_RATE, None, over)
 
 
-def fork(source: Variant, rate: float, dt: float | None = None, group: str = "fork") -> Variant:
+#: Contact-law options a fork can switch on (issue 13), by the tag its name gets.
+LAWS: dict[str, dict[str, Any]] = {"capT_limD": {"scene.tangential_cap": "total", "scene.limit_damping": True}}
+
+
+def fork(source: Variant, rate: float, dt: float | None = None, group: str = "fork", law: str | None = None) -> Variant:
     """``source``'s packing pulled at ``rate`` with time step ``dt`` (default: the source's).
 
     A larger step than the packing's gets ``simulation.stability = "warn"``: the stability check
     sizes the step for the pour's impacts (2.4 m/s), which a pull does not have; the pull's own
-    integration error is what the ``dt`` group measures.
+    integration error is what the ``dt`` group measures. ``law`` names contact-law options of
+    :data:`LAWS` the pull obeys (the packing was made with the SPEC law).
     """
     dt = source.dt if dt is None else dt
-    name = f"{source.name}__r{_fmt(rate)}_dt{_fmt(dt)}"
-    over: dict[str, Any] = {"pull.rate": rate, "pull.out_rise": OUT_RISE}
+    name = f"{source.name}__r{_fmt(rate)}_dt{_fmt(dt)}" + (f"_{law}" if law else "")
+    over: dict[str, Any] = {"pull.rate": rate, "pull.out_rise": OUT_RISE, **(LAWS[law] if law else {})}
     if dt != source.dt:
         over["simulation.dt"] = dt
         if dt > source.dt:
@@ -155,6 +160,9 @@ def plan() -> list[Variant]:
     #    pulls have finished: about 1e7 steps each).
     out += [fork(ref[0], 10.0, None, "dt"), fork(y10[0], 10.0, None, "youngs"),
             fork(demo_now[0], 10.0, None, "demo_preset"), fork(ref[0], 1.0, 2e-6, "reference")]
+    # 4b. The contact-law options (issue 13) on the same two packings, against the same pull
+    #     with the SPEC law (group "dt" above): does the model artefact matter for F_pf?
+    out += [fork(ref[s], PACK_RATE, 2e-6, "contact_law", law="capT_limD") for s in (0, 1)]
     # 5. Candidates for the presets, the seed spread, the rate and the preparation alone.
     out += [y10[1], fork(ref[1], 1.0, 2e-6, "reference"), fork(ref[1], 10.0, None, "dt")]
     for s in (0, 1):
@@ -248,7 +256,7 @@ def _command(runs: Path, v: Variant, state: str) -> list[str]:
     exe = [sys.executable, "-m", "granfail.cli"]
     if state in ("partial", "pulling"):
         return exe + ["resume", str(_run_file(runs, v))]
-    sets = [f"{k}={json.dumps(val) if isinstance(val, (list, str)) else repr(val)}" for k, val in v.overrides.items()]
+    sets = [f"{k}={json.dumps(val) if isinstance(val, (list, str, bool)) else repr(val)}" for k, val in v.overrides.items()]
     flags = [x for s in sets for x in ("--set", s)]
     if v.source is None:
         return exe + ["run", "--preset", "reference", *flags, "--out", str(runs / v.name), "--force"]
@@ -323,6 +331,8 @@ def measure(runs: Path, v: Variant) -> dict[str, Any]:
         "F_pf_first_motion_N": s["F_pf_first_motion_N"], "F_pf_escape_N": esc_n, "F0_N": f0,
         "status": s["status"], "packing_fraction": s["packing_fraction"], "n_beads": s["n_beads"],
         "stress_state_N": s["stress_state_N"],
+        "tangential_cap": rf.config["scene"].get("tangential_cap", "spring"),
+        "limit_damping": bool(rf.config["scene"].get("limit_damping", False)),
     }
     if esc_n:
         # Creep before failure: the rise (D_i) at half and at 0.9 of the escape force.

@@ -82,12 +82,12 @@ def test_any_number_of_chunks_gives_the_one_thread_result():
 
 
 def test_partition_covers_every_body_and_pair_once():
-    from granfail.backends.numba import kernels as K
+    from granfail.backends.numba import neighbours, stores
 
     sim = make("numba", small_column(n_side=4, layers=3, seed=5), dt=soft_dt(), threads=1)
     n, pi, pj = sim.n_bodies, sim.pi, sim.pj
     for chunks in (1, 2, 3, 7, n + 3):
-        body, pair, cross, off, recv, cross_chunk, lanes, cross_blocks, events = K.partition(pi, pj, n, chunks)
+        body, pair, cross, off, recv, cross_chunk, lanes, cross_blocks, events = neighbours.partition(pi, pj, n, chunks)
         assert body[0] == 0 and body[-1] == n and np.all(np.diff(body) >= 0)
         assert pair[0] == 0 and pair[-1] == len(pi) and np.all(np.diff(pair) >= 0)
         owner = np.searchsorted(body, np.arange(n), side="right") - 1
@@ -108,23 +108,23 @@ def test_partition_covers_every_body_and_pair_once():
 def test_pair_store_round_trip_and_crossing_marks():
     # The kernels keep each pair's constants and history in blocks of lanes; what goes in comes
     # out unchanged, and only the pairs computed ahead are marked as not computed in the walk.
-    from granfail.backends.numba import kernels as K
+    from granfail.backends.numba import neighbours, stores
 
     sim = make("numba", small_column(n_side=4, layers=3, seed=5), dt=soft_dt(), threads=1)
     sim.step(300)
     npairs = len(sim.pi)
-    assert npairs > K.BATCH  # several blocks, the last one partly filled
+    assert npairs > stores.BATCH  # several blocks, the last one partly filled
     rng = np.random.default_rng(0)
     xi, delta = rng.normal(size=(npairs, 3)), rng.random(npairs)
-    pk = K.pair_constants(sim.pi, sim.pj, sim.rad, sim.mass, sim.mat, sim._coef, sim._mu)
-    store = K.pack_pairs(pk, xi, delta)
-    assert store.shape == (-(-npairs // K.BATCH), K.PAIR_FIELDS * K.BATCH)
-    back_xi, back_delta = K.unpack_history(store, npairs)
+    pk = stores.pair_constants(sim.pi, sim.pj, sim.rad, sim.mass, sim.mat, sim._coef, sim._mu)
+    store = stores.pack_pairs(pk, xi, delta)
+    assert store.shape == (-(-npairs // stores.BATCH), stores.PAIR_FIELDS * stores.BATCH)
+    back_xi, back_delta = stores.unpack_history(store, npairs)
     np.testing.assert_array_equal(back_xi, xi)
     np.testing.assert_array_equal(back_delta, delta)
-    cross = K.partition(sim.pi, sim.pj, sim.n_bodies, 3)[2]
-    K.mark_own_pairs(store, cross)
-    own = store.reshape(-1, K.PAIR_FIELDS, K.BATCH)[:, K.P_OWN, :].ravel()[:npairs]
+    cross = neighbours.partition(sim.pi, sim.pj, sim.n_bodies, 3)[2]
+    stores.mark_own_pairs(store, cross)
+    own = store.reshape(-1, stores.PAIR_FIELDS, stores.BATCH)[:, stores.P_OWN, :].ravel()[:npairs]
     assert len(cross) > 0
     assert np.array_equal(np.flatnonzero(own == 0.0), cross)
 

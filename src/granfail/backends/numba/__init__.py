@@ -11,6 +11,12 @@ import numba
 if "NUMBA_THREADING_LAYER" not in os.environ and "NUMBA_THREADING_LAYER_PRIORITY" not in os.environ:
     numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
 
+from pathlib import Path  # noqa: E402
+
+from ._cache_guard import clear_stale_cache  # noqa: E402
+
+clear_stale_cache(Path(__file__).resolve().parent)  # before any kernel module is imported
+
 from .simulator import NumbaSimulator  # noqa: E402
 
 __all__ = ["NumbaSimulator"]

@@ -14,10 +14,10 @@ from ...physics import (INERTIA_FACTOR, SQRT_FIVE_SIXTHS, damping_beta, effectiv
 from ...scene import Bodies, CylinderWall, ExternalForce, PlaneWall, Scene
 from ...simulator import Simulator, SimulatorOptions, body_indices
 from ...snapshot import ContactSet, Snapshot
-from . import kernels as K
+from . import codes, neighbours, step, stores, wall_lanes
 
-_ERROR_NAMES = {K.ERR_NONFINITE: "force (non-finite)", K.ERR_OVERLAP: "overlap",
-                K.ERR_COINCIDENT: "coincident centres", K.ERR_THROUGH_WALL: "position (through a wall)"}
+_ERROR_NAMES = {codes.ERR_NONFINITE: "force (non-finite)", codes.ERR_OVERLAP: "overlap",
+                codes.ERR_COINCIDENT: "coincident centres", codes.ERR_THROUGH_WALL: "position (through a wall)"}
 
 # Arrays that make up the state; save_state copies them, restore_state puts them back.
 _BODY_ARRAYS = ("x", "v", "w", "f", "tq", "x_ref", "rad", "mass", "mat", "kind", "ext0", "extrate", "ext_t0",
@@ -33,8 +33,9 @@ SERIAL_BELOW = 1000
 class NumbaSimulator(Simulator):
     """Native DEM engine compiled with Numba (the default backend, registered as ``"numba"``).
 
-    Float64 throughout. See :mod:`granfail.backends.numba.kernels` for the contact model and the
-    parallel scheme (bit-identical results for any thread count).
+    Float64 throughout. See :mod:`granfail.backends.numba.contact_law` for the contact model and
+    :mod:`granfail.backends.numba.step` for the parallel scheme (bit-identical results for any
+    thread count).
     """
 
     backend_name = "numba"
@@ -57,7 +58,7 @@ class NumbaSimulator(Simulator):
     # -------------------------------------------------------------------------- construction
     def _build_tables(self, scene: Scene) -> None:
         n = len(self._material_names)
-        self._coef = np.zeros((n, n, 4))  # see kernels._contact
+        self._coef = np.zeros((n, n, 4))  # see contact_law.contact_force
         self._mu = np.zeros((n, n))
         self._defined = np.zeros((n, n), bool)
         for (a, b), props in scene.pairs.items():
@@ -88,11 +89,11 @@ class NumbaSimulator(Simulator):
         for k, wall in enumerate(self._walls):
             self._wall_mat[k] = self._mat_index[wall.material]
             if isinstance(wall, PlaneWall):
-                self._wall_type[k] = K.WALL_PLANE
+                self._wall_type[k] = codes.WALL_PLANE
                 self._wall_p[k] = wall.point
                 self._wall_n[k] = wall.normal
             elif isinstance(wall, CylinderWall):
-                self._wall_type[k] = K.WALL_CYLINDER
+                self._wall_type[k] = codes.WALL_CYLINDER
                 self._wall_p[k, :2] = wall.center
                 self._wall_r[k] = wall.radius
             else:  # pragma: no cover - Scene validation prevents this
@@ -151,14 +152,14 @@ class NumbaSimulator(Simulator):
             raise NumericalBlowUpError(f"numerical blow-up at step {self._step}: body {k} has a non-finite "
                                        f"position {tuple(self.x[k])}", step=self._step, body=k,
                                        quantity="position", value=float(np.sum(self.x[k])))
-        new_i, new_j = K.build_pairs(self.x, self.rad, self._large_mask(), float(self._skin))
+        new_i, new_j = neighbours.build_pairs(self.x, self.rad, self._large_mask(), float(self._skin))
         # History and the last per-contact results move with their pair: a touching pair is always
         # in the new list, so a snapshot taken right after a rebuild still shows every contact.
         if self.pi.shape[0]:
             old = np.hstack([self.pxi, self.pfn, self.pft, self.pdelta[:, None], self.pslide[:, None].astype(float)])
         else:
             old = np.zeros((0, 11))
-        data = K.carry_pairs(self.pi, self.pj, old, new_i, new_j, n)
+        data = stores.carry_pairs(self.pi, self.pj, old, new_i, new_j, n)
         self.pi, self.pj = new_i, new_j
         self.pxi = np.ascontiguousarray(data[:, 0:3])
         self.pfn = np.ascontiguousarray(data[:, 3:6])
@@ -175,27 +176,27 @@ class NumbaSimulator(Simulator):
         history packed in), the split of bodies and pairs between threads, the scratch rows of
         crossing pairs, the walls each body can reach before the next rebuild and their wall
         store."""
-        pk = K.pair_constants(self.pi, self.pj, self.rad, self.mass, self.mat, self._coef, self._mu)
-        self.pstore = K.pack_pairs(pk, self.pxi, self.pdelta)
-        self.pg = np.zeros((self.pi.shape[0], K.PG_WIDTH))
+        pk = stores.pair_constants(self.pi, self.pj, self.rad, self.mass, self.mat, self._coef, self._mu)
+        self.pstore = stores.pack_pairs(pk, self.pxi, self.pdelta)
+        self.pg = np.zeros((self.pi.shape[0], stores.PG_WIDTH))
         self._split_between_threads(self.threads)
-        self.wall_off, self.wall_list = K.build_wall_list(self.x_ref, self.rad, self._wall_type, self._wall_p,
+        self.wall_off, self.wall_list = wall_lanes.build_wall_list(self.x_ref, self.rad, self._wall_type, self._wall_p,
                                                           self._wall_n, self._wall_r, self.wdelta,
                                                           float(self._skin))
-        self.wstore, self.wall_body = K.pack_walls(self.wall_off, self.wall_list, self.rad, self.mass, self.mat,
+        self.wstore, self.wall_body = stores.pack_walls(self.wall_off, self.wall_list, self.rad, self.mass, self.mat,
                                                    self._wall_type, self._wall_p, self._wall_n, self._wall_r,
                                                    self._wall_mat, self._coef, self._mu, self.wxi, self.wdelta)
 
     def _split_between_threads(self, nchunks: int) -> None:
-        """Split bodies and pairs into ``nchunks`` chunks (one per thread; see kernels.partition)."""
-        self._chunks = K.partition(self.pi, self.pj, self.n_bodies, nchunks)
-        K.mark_own_pairs(self.pstore, self._chunks[2])
+        """Split bodies and pairs into ``nchunks`` chunks (one per thread; see neighbours.partition)."""
+        self._chunks = neighbours.partition(self.pi, self.pj, self.n_bodies, nchunks)
+        stores.mark_own_pairs(self.pstore, self._chunks[2])
 
     def _pull_history(self) -> None:
         """Copy the shear history and overlaps out of the kernels' pair and wall stores (after
         they ran); wall contacts that ended since the last stored step read zero."""
-        self.pxi, self.pdelta = K.unpack_history(self.pstore, self.pi.shape[0])
-        K.unpack_wall_history(self.wstore, self.wall_body, self.wall_list, self.wxi, self.wdelta)
+        self.pxi, self.pdelta = stores.unpack_history(self.pstore, self.pi.shape[0])
+        stores.unpack_wall_history(self.wstore, self.wall_body, self.wall_list, self.wxi, self.wdelta)
         ended = self.wdelta == 0.0
         self.wfn[ended] = 0.0
         self.wft[ended] = 0.0
@@ -204,15 +205,15 @@ class NumbaSimulator(Simulator):
     def _forces(self, shear_update: bool) -> None:
         """Recompute forces at the current state (after creation or a change of bodies)."""
         self._set_threads()
-        K.compute_forces(self.x, self.v, self.w, self.mass, self.ext0, self.extrate, self.ext_t0, self._gravity,
+        step.compute_forces(self.x, self.v, self.w, self.mass, self.ext0, self.extrate, self.ext_t0, self._gravity,
                          self.time, self.options.dt,
                          self.pi, self.pj, self.pstore, self.pfn, self.pft, self.pslide, self.pg, *self._chunks,
                          self.wstore, self.wall_off, self.wall_list, self.wall_body, self.wfn, self.wft, self.wslide,
                          self._friction, shear_update, *self._model_flags, self.options.max_overlap_fraction, True,
                          self.f, self.tq, self.err, self.errval)
         self._pull_history()
-        bad = ~np.isfinite(self.f).all(axis=1) & (self.err == K.ERR_NONE)
-        self.err[bad] = K.ERR_NONFINITE
+        bad = ~np.isfinite(self.f).all(axis=1) & (self.err == codes.ERR_NONE)
+        self.err[bad] = codes.ERR_NONFINITE
         self.errval[bad] = self.f[bad].sum(axis=1)
         self._raise_if_error()
 
@@ -255,7 +256,7 @@ class NumbaSimulator(Simulator):
         while remaining > 0:
             chunk = min(remaining, self.options.chunk_steps)
             before = self.save_state()
-            taken, status = K.run_chunk(
+            taken, status = step.run_chunk(
                 chunk, self._step, self.options.dt, half_sq,
                 self.x, self.v, self.w, self.f, self.tq, self.x_ref, self.mass, self.inv_mass, self.inv_inertia,
                 self.ext0, self.extrate, self.ext_t0, self._gravity,
@@ -265,12 +266,12 @@ class NumbaSimulator(Simulator):
             self._pull_history()
             self._step += int(taken)
             remaining -= int(taken)
-            if status == K.STATUS_REBUILD:
+            if status == codes.STATUS_REBUILD:
                 if taken == 0 and just_rebuilt:
                     self._raise_too_fast(before)
                 self._rebuild()
                 just_rebuilt = True
-            elif status == K.STATUS_ERROR:
+            elif status == codes.STATUS_ERROR:
                 self._raise_if_error(before)
             else:
                 just_rebuilt = False
@@ -298,12 +299,12 @@ class NumbaSimulator(Simulator):
         quantity = _ERROR_NAMES.get(code, "unknown")
         value = float(self.errval[k])
         detail = {
-            K.ERR_OVERLAP: f"a contact overlap reached {value:.3g} x the smaller radius (allowed: "
+            codes.ERR_OVERLAP: f"a contact overlap reached {value:.3g} x the smaller radius (allowed: "
                            f"{self.options.max_overlap_fraction:g}); the time step is probably too large "
                            "or the stiffness too low for the loading",
-            K.ERR_COINCIDENT: "two body centres coincide, so the contact has no normal direction",
-            K.ERR_THROUGH_WALL: f"its centre crossed a wall (signed distance {value:.3g} m)",
-            K.ERR_NONFINITE: "a force became non-finite (NaN or inf)",
+            codes.ERR_COINCIDENT: "two body centres coincide, so the contact has no normal direction",
+            codes.ERR_THROUGH_WALL: f"its centre crossed a wall (signed distance {value:.3g} m)",
+            codes.ERR_NONFINITE: "a force became non-finite (NaN or inf)",
         }.get(code, "")
         raise NumericalBlowUpError(
             f"numerical blow-up at step {self._step} (t = {self.time:.6g} s), body {k} "

@@ -1,0 +1,142 @@
+"""Neighbour lists of the Numba backend: the pairs within reach (cell grid) and their split between threads."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .stores import BATCH, LANE_FIELDS, PAIR_FIELDS
+
+
+@njit(cache=True, error_model="numpy")
+def build_pairs(x, rad, large, skin):
+    """Candidate pairs (i < j, sorted) with centre distance below ``r_i + r_j + skin``.
+
+    Small bodies are binned in a cell grid sized by the largest small body; large bodies (the
+    intruder) are tested against every body directly, so they do not inflate the cells.
+    """
+    n = x.shape[0]
+    nsmall = 0
+    rmax = 0.0
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for k in range(n):
+        if not large[k]:
+            nsmall += 1
+            rmax = max(rmax, rad[k])
+            for c in range(3):
+                lo[c] = min(lo[c], x[k, c])
+                hi[c] = max(hi[c], x[k, c])
+    ci = np.empty(64, np.int64)
+    cj = np.empty(64, np.int64)
+    count = 0
+    if nsmall > 1:
+        cell = 2.0 * rmax + skin
+        dims = np.empty(3, np.int64)
+        for c in range(3):
+            dims[c] = int((hi[c] - lo[c]) / cell) + 1
+        # keep the grid no larger than a few cells per body (a stray body must not explode it)
+        while dims[0] * dims[1] * dims[2] > 8 * nsmall + 64:
+            cell *= 1.5
+            for c in range(3):
+                dims[c] = int((hi[c] - lo[c]) / cell) + 1
+        ncell = dims[0] * dims[1] * dims[2]
+        cid = np.full(n, -1, np.int64)
+        cstart = np.zeros(ncell + 1, np.int64)
+        for k in range(n):
+            if not large[k]:
+                ix = min(int((x[k, 0] - lo[0]) / cell), dims[0] - 1)
+                iy = min(int((x[k, 1] - lo[1]) / cell), dims[1] - 1)
+                iz = min(int((x[k, 2] - lo[2]) / cell), dims[2] - 1)
+                cid[k] = (ix * dims[1] + iy) * dims[2] + iz
+                cstart[cid[k] + 1] += 1
+        for c in range(ncell):
+            cstart[c + 1] += cstart[c]
+        fill = cstart[:-1].copy()
+        order = np.empty(nsmall, np.int64)
+        for k in range(n):
+            if cid[k] >= 0:
+                order[fill[cid[k]]] = k
+                fill[cid[k]] += 1
+        for k in range(n):
+            if cid[k] < 0:
+                continue
+            c0 = cid[k]
+            iz = c0 % dims[2]
+            iy = (c0 // dims[2]) % dims[1]
+            ix = c0 // (dims[1] * dims[2])
+            for ax in range(max(ix - 1, 0), min(ix + 2, dims[0])):
+                for ay in range(max(iy - 1, 0), min(iy + 2, dims[1])):
+                    for az in range(max(iz - 1, 0), min(iz + 2, dims[2])):
+                        cc = (ax * dims[1] + ay) * dims[2] + az
+                        for e in range(cstart[cc], cstart[cc + 1]):
+                            m = order[e]
+                            if m > k and _within(x, rad, k, m, skin):
+                                ci, cj, count = _append(ci, cj, count, k, m)
+    for k in range(n):
+        if not large[k]:
+            continue
+        for m in range(n):
+            if m == k or (large[m] and m < k):
+                continue
+            if _within(x, rad, k, m, skin):
+                ci, cj, count = _append(ci, cj, count, min(k, m), max(k, m))
+    keys = ci[:count] * n + cj[:count]
+    idx = np.argsort(keys)
+    return ci[:count][idx].copy(), cj[:count][idx].copy()
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _within(x, rad, k, m, skin):
+    """Are bodies k and m closer than the neighbour cut-off ``r_k + r_m + skin``?"""
+    cut = rad[k] + rad[m] + skin
+    d2 = 0.0
+    for c in range(3):
+        d = x[k, c] - x[m, c]
+        d2 += d * d
+    return d2 < cut * cut
+
+
+@njit(cache=True, error_model="numpy")
+def _append(ci, cj, count, a, b):
+    """Append the pair (a, b), doubling the arrays when full."""
+    if count == ci.shape[0]:
+        grown_i = np.empty(2 * count, np.int64)
+        grown_j = np.empty(2 * count, np.int64)
+        grown_i[:count] = ci
+        grown_j[:count] = cj
+        ci, cj = grown_i, grown_j
+    ci[count] = a
+    cj[count] = b
+    return ci, cj, count + 1
+
+
+def partition(pi, pj, n, nchunks):
+    """Split bodies into ``nchunks`` contiguous chunks with about equal numbers of pairs.
+
+    Returns ``(chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes,
+    cross_blocks, events)``: chunk t owns bodies ``chunk_body[t]:chunk_body[t+1]`` and pairs
+    ``chunk_pair[t]:chunk_pair[t+1]`` (the pairs are sorted by their first body); ``cross`` lists
+    the pairs whose second body lies in a later chunk (chunk t's are
+    ``cross[cross_chunk[t]:cross_chunk[t+1]]``, an even share), and body k receives
+    ``cross_pair[cross_off[k]:cross_off[k+1]]`` (in pair order); ``lanes``, ``cross_blocks``
+    and ``events`` are each chunk's scratch rows for :func:`compute_forces`. Mark the crossing
+    pairs in the pair store with :func:`mark_own_pairs`.
+    """
+    npairs = pi.shape[0]
+    first = np.searchsorted(pi, np.arange(n + 1))  # first pair whose first body is >= k
+    bounds = np.searchsorted(first, np.arange(nchunks + 1) * npairs / max(nchunks, 1))
+    bounds[0], bounds[-1] = 0, n
+    chunk_body = np.maximum.accumulate(np.minimum(bounds, n)).astype(np.int64)
+    chunk_pair = first[chunk_body].astype(np.int64)
+    owner = np.searchsorted(chunk_body, np.arange(n), side="right") - 1
+    cross = np.flatnonzero(owner[pi] != owner[pj]).astype(np.int64)
+    cross_pair = cross[np.argsort(pj[cross], kind="stable")]
+    cross_off = np.searchsorted(pj[cross_pair], np.arange(n + 1)).astype(np.int64)
+    # any thread may compute any crossing pair (each writes only its own slot and row): share
+    # them out evenly
+    cross_chunk = (np.arange(nchunks + 1) * cross.shape[0]) // max(nchunks, 1)
+    lanes = np.zeros((nchunks, LANE_FIELDS * BATCH))
+    cross_blocks = np.zeros((nchunks, PAIR_FIELDS * BATCH))
+    events = np.zeros((nchunks, BATCH), np.uint64)
+    return chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events

@@ -1,0 +1,212 @@
+"""Pair contacts in lanes: gather the bodies of a block of pairs, compute their forces, add them up.
+
+The pairs are summed into the bodies in pair order (see :mod:`.step` for why that order makes
+results independent of the thread count).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .codes import ERR_COINCIDENT, ERR_OVERLAP
+from .contact_law import contact_force
+from .stores import (BATCH, L_ADDS, L_CRI, L_CRJ, L_DX, L_DY, L_DZ, L_FNX, L_FNY, L_FNZ, L_FTX, L_FTY, L_FTZ,
+                     L_GX, L_GY, L_GZ, L_RATIO, L_SLIDE, L_TX, L_TY, L_TZ, L_VRX, L_VRY, L_VRZ, L_WIX, L_WIY,
+                     L_WIZ, L_WJX, L_WJY, L_WJZ, P_C0, P_C1, P_C2, P_C3, P_DELTA, P_INV_RMIN, P_MEFF, P_MU,
+                     P_OWN, P_RADSUM, P_REFF, P_RI, P_RJ, P_XI0, P_XI1, P_XI2)
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def add_pair(i, j, res, acc, f, tq, err, errval, max_overlap):
+    """Add the result ``res`` of the pair (i, j) (lane results, see :func:`lane_forces`) to body j and
+    to ``acc``, body i's force and torque held in registers (see :func:`hold`); flag an
+    overlap. Returns the new ``acc``."""
+    gx, gy, gz, tor1, tor2, tor3, cri, crj, ratio = res
+    if ratio > max_overlap:  # (inf: coincident centres)
+        code = ERR_COINCIDENT if ratio == np.inf else ERR_OVERLAP
+        err[i] = code
+        err[j] = code
+        errval[i] = ratio
+        errval[j] = ratio
+    f[j, 0] -= gx
+    f[j, 1] -= gy
+    f[j, 2] -= gz
+    tq[j, 0] += -crj * tor1
+    tq[j, 1] += -crj * tor2
+    tq[j, 2] += -crj * tor3
+    return (acc[0] + gx, acc[1] + gy, acc[2] + gz,
+            acc[3] + -cri * tor1, acc[4] + -cri * tor2, acc[5] + -cri * tor3)
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def hold(k, f, tq):
+    """Body k's force and torque, to be summed in registers while its pairs are walked (its
+    pairs are consecutive and nothing else adds to it meanwhile: the same sums in the same order
+    as adding in memory; measured 2x faster than adding in memory after a batch)."""
+    return f[k, 0], f[k, 1], f[k, 2], tq[k, 0], tq[k, 1], tq[k, 2]
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def put(k, acc, f, tq):
+    """Store what :func:`hold` took from body k."""
+    f[k, 0] = acc[0]
+    f[k, 1] = acc[1]
+    f[k, 2] = acc[2]
+    tq[k, 0] = acc[3]
+    tq[k, 1] = acc[4]
+    tq[k, 2] = acc[5]
+
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def add_row(k, p, side, pg, f, tq, err, errval, max_overlap):
+    """Add the stored result of a chunk-crossing pair p to body k (``side`` 0: k is i, 1: k is j)."""
+    ratio = pg[p, 8]  # overlap / smaller radius; 0 when apart, inf for coincident centres
+    if ratio <= 0.0:
+        return
+    if ratio == np.inf:
+        err[k] = ERR_COINCIDENT
+        errval[k] = ratio
+        return
+    if ratio > max_overlap:
+        err[k] = ERR_OVERLAP
+        errval[k] = ratio
+    if side == 0:
+        f[k, 0] += pg[p, 0]
+        f[k, 1] += pg[p, 1]
+        f[k, 2] += pg[p, 2]
+        tq[k, 0] += -pg[p, 6] * pg[p, 3]
+        tq[k, 1] += -pg[p, 6] * pg[p, 4]
+        tq[k, 2] += -pg[p, 6] * pg[p, 5]
+    else:
+        f[k, 0] -= pg[p, 0]
+        f[k, 1] -= pg[p, 1]
+        f[k, 2] -= pg[p, 2]
+        tq[k, 0] += -pg[p, 7] * pg[p, 3]
+        tq[k, 1] += -pg[p, 7] * pg[p, 4]
+        tq[k, 2] += -pg[p, 7] * pg[p, 5]
+
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def gather_lane(buf, k, i, j, x, v, w):
+    """Inputs of the pair (i, j) in lane k: centre offset, relative velocity, both spins."""
+    buf[L_DX * BATCH + k] = x[i, 0] - x[j, 0]
+    buf[L_DY * BATCH + k] = x[i, 1] - x[j, 1]
+    buf[L_DZ * BATCH + k] = x[i, 2] - x[j, 2]
+    buf[L_VRX * BATCH + k] = v[i, 0] - v[j, 0]
+    buf[L_VRY * BATCH + k] = v[i, 1] - v[j, 1]
+    buf[L_VRZ * BATCH + k] = v[i, 2] - v[j, 2]
+    buf[L_WIX * BATCH + k] = w[i, 0]
+    buf[L_WIY * BATCH + k] = w[i, 1]
+    buf[L_WIZ * BATCH + k] = w[i, 2]
+    buf[L_WJX * BATCH + k] = w[j, 0]
+    buf[L_WJY * BATCH + k] = w[j, 1]
+    buf[L_WJZ * BATCH + k] = w[j, 2]
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def lane_forces(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn):
+    """Contact forces of lanes ``k0:k1`` (see :func:`_lane_forces_loop`), with the
+    SPEC law compiled in as constants where no contact-law option is on: a run-time test of an
+    option inside the loop stops it from vectorising (measured 15-20 % slower), and the options'
+    loop is a call of its own, compiled once, not inlined into every caller."""
+    if cap_total or limit_fn:
+        lane_forces_with_options(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)
+    else:
+        _lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, False, False)
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def lane_forces_with_options(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn):
+    """:func:`_lane_forces_loop` with the options as run-time values (not inlined)."""
+    _lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn):
+    """Contact forces of lanes ``k0:k1`` (block ``blk``, gathered inputs and results in ``buf``).
+
+    A lane whose surfaces are apart gets zero results and, if its pair is computed here
+    (``P_OWN``), zero history; coincident centres give the ratio inf (the caller reports it) and
+    leave the history as it is. Selects, not branches, so the loop compiles to SIMD code.
+    """
+    for k in range(k0, k1):
+        dx = buf[L_DX * BATCH + k]
+        dy = buf[L_DY * BATCH + k]
+        dz = buf[L_DZ * BATCH + k]
+        r2 = dx * dx + dy * dy + dz * dz
+        radsum = blk[P_RADSUM * BATCH + k]
+        own = blk[P_OWN * BATCH + k] != 0.0
+        apart = r2 >= radsum * radsum
+        coincident = own & (r2 == 0.0)
+        # (written as "not apart", not "r2 < ...": a NaN distance must give a NaN force, which
+        # stops the run, not a quiet zero)
+        live = own & (not apart) & (r2 != 0.0)
+        keep = not (own & apart)  # history stays (not ours, or coincident)
+        r = math.sqrt(r2)
+        rinv = 1.0 / r
+        enx = dx * rinv
+        eny = dy * rinv
+        enz = dz * rinv
+        delta = radsum - r
+        cri = blk[P_RI * BATCH + k] - 0.5 * delta
+        crj = blk[P_RJ * BATCH + k] - 0.5 * delta
+        xi0_in = blk[P_XI0 * BATCH + k]
+        xi1_in = blk[P_XI1 * BATCH + k]
+        xi2_in = blk[P_XI2 * BATCH + k]
+        fn, ft1, ft2, ft3, sl, xi0, xi1, xi2 = contact_force(
+            enx, eny, enz, delta, buf[L_VRX * BATCH + k], buf[L_VRY * BATCH + k], buf[L_VRZ * BATCH + k],
+            cri * buf[L_WIX * BATCH + k] + crj * buf[L_WJX * BATCH + k],
+            cri * buf[L_WIY * BATCH + k] + crj * buf[L_WJY * BATCH + k],
+            cri * buf[L_WIZ * BATCH + k] + crj * buf[L_WJZ * BATCH + k],
+            blk[P_REFF * BATCH + k], blk[P_MEFF * BATCH + k], blk[P_C0 * BATCH + k], blk[P_C1 * BATCH + k],
+            blk[P_C2 * BATCH + k], blk[P_C3 * BATCH + k], blk[P_MU * BATCH + k], friction, shear_update, dt,
+            xi0_in, xi1_in, xi2_in, cap_total, limit_fn)
+        blk[P_XI0 * BATCH + k] = xi0 if live else (xi0_in if keep else 0.0)
+        blk[P_XI1 * BATCH + k] = xi1 if live else (xi1_in if keep else 0.0)
+        blk[P_XI2 * BATCH + k] = xi2 if live else (xi2_in if keep else 0.0)
+        delta_in = blk[P_DELTA * BATCH + k]
+        blk[P_DELTA * BATCH + k] = delta if live else (radsum if coincident else (delta_in if keep else 0.0))
+        fnx = fn * enx if live else 0.0
+        fny = fn * eny if live else 0.0
+        fnz = fn * enz if live else 0.0
+        ft1 = ft1 if live else 0.0
+        ft2 = ft2 if live else 0.0
+        ft3 = ft3 if live else 0.0
+        buf[L_FNX * BATCH + k] = fnx
+        buf[L_FNY * BATCH + k] = fny
+        buf[L_FNZ * BATCH + k] = fnz
+        buf[L_FTX * BATCH + k] = ft1
+        buf[L_FTY * BATCH + k] = ft2
+        buf[L_FTZ * BATCH + k] = ft3
+        buf[L_SLIDE * BATCH + k] = 1.0 if (live & sl) else 0.0
+        buf[L_GX * BATCH + k] = fnx + ft1
+        buf[L_GY * BATCH + k] = fny + ft2
+        buf[L_GZ * BATCH + k] = fnz + ft3
+        # en x Ft and the lever arms, not the torques: the products -cr (en x Ft) are formed where
+        # they are added (see add_pair, add_row, _walls_of_body), so that with fused
+        # multiply-adds every path rounds alike
+        buf[L_TX * BATCH + k] = eny * ft3 - enz * ft2 if live else 0.0
+        buf[L_TY * BATCH + k] = enz * ft1 - enx * ft3 if live else 0.0
+        buf[L_TZ * BATCH + k] = enx * ft2 - eny * ft1 if live else 0.0
+        buf[L_CRI * BATCH + k] = cri if live else 0.0
+        buf[L_CRJ * BATCH + k] = crj if live else 0.0
+        # (times the inverse: the ratio only guards the overlap limit, and a division is costly)
+        buf[L_RATIO * BATCH + k] = delta * blk[P_INV_RMIN * BATCH + k] if live else (np.inf if coincident else 0.0)
+        buf[L_ADDS * BATCH + k] = 1.0 if (live | coincident | (not own)) else 0.0
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def store_lane(buf, k, p, pfn, pft, pslide):
+    """Snapshot results of lane k for pair p."""
+    pfn[p, 0] = buf[L_FNX * BATCH + k]
+    pfn[p, 1] = buf[L_FNY * BATCH + k]
+    pfn[p, 2] = buf[L_FNZ * BATCH + k]
+    pft[p, 0] = buf[L_FTX * BATCH + k]
+    pft[p, 1] = buf[L_FTY * BATCH + k]
+    pft[p, 2] = buf[L_FTZ * BATCH + k]
+    pslide[p] = buf[L_SLIDE * BATCH + k] != 0.0

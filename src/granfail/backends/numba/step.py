@@ -1,0 +1,227 @@
+"""The step of the Numba backend: all forces on all bodies, and the velocity-Verlet loop.
+
+Integration is velocity Verlet with the forces evaluated at half-step velocities (the
+LAMMPS/LIGGGHTS ``nve/sphere`` order).
+
+Parallelism: the bodies are split into one contiguous chunk per thread (see
+:func:`.neighbours.partition`); each chunk walks its own pairs in order and adds each force to
+both bodies as it goes, and the few pairs that cross into a later chunk are computed beforehand
+into rows that their second body adds at the right place (see :func:`compute_forces`). No two
+threads write the same memory, and every body sums the same terms in the same order whatever the
+number of threads, so results are bit-identical for any thread count.
+
+Numba's cache checks only the file of a cached function, not the files its inlined callees come
+from: :mod:`granfail.backends.numba` clears this package's cache when any of its sources changes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .codes import ERR_NONE, ERR_NONFINITE, FLAG_REBUILD, STATUS_DONE, STATUS_ERROR, STATUS_REBUILD
+from .pair_lanes import add_pair, add_row, gather_lane, hold, lane_forces, put, store_lane
+from .stores import (BATCH, L_ADDS, L_CRI, L_CRJ, L_GX, L_GY, L_GZ, L_RATIO, L_TX, L_TY, L_TZ, LANE_MASK,
+                     LANE_SHIFT, P_OWN, P_XI0, PAIR_FIELDS, PG_WIDTH, block_span)
+from .wall_lanes import walls_of_chunk
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _start_body(k, f, tq, err, errval, mass, gravity, ext0, extrate, ext_t0, time):
+    """Gravity and the external force on body k; no torque and no error yet."""
+    f[k, 0] = mass[k] * gravity[0]
+    f[k, 1] = mass[k] * gravity[1]
+    f[k, 2] = mass[k] * gravity[2]
+    if ext_t0[k] == ext_t0[k]:  # NaN start time means: no external force on this body
+        ramp = max(time - ext_t0[k], 0.0)
+        f[k, 0] += ext0[k, 0] + extrate[k, 0] * ramp
+        f[k, 1] += ext0[k, 1] + extrate[k, 1] * ramp
+        f[k, 2] += ext0[k, 2] + extrate[k, 2] * ramp
+    tq[k, 0] = 0.0
+    tq[k, 1] = 0.0
+    tq[k, 2] = 0.0
+    err[k] = ERR_NONE
+    errval[k] = 0.0
+
+
+@njit(cache=True, parallel=True, error_model="numpy", fastmath={"contract"})
+def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
+                   pi, pj, pstore, pfn, pft, pslide, pg,
+                   chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
+                   wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
+                   friction, shear_update, cap_total, limit_fn, max_overlap, store, f, tq, err, errval):
+    """Forces and torques on every body.
+
+    The bodies are split into contiguous chunks, one per thread (see :func:`partition`). A chunk
+    owns its bodies and the pairs whose first body it owns. Pairs whose second body lies in a
+    later chunk are computed first, in parallel, into the rows ``pg``; then every chunk, in
+    parallel, starts each of its bodies with gravity and the external force, adds the crossing
+    pairs it receives, walks its own pairs in order (adding each force to both bodies, or a
+    crossing pair's row to its first body), and adds each body's walls last. So every body sums
+    the same terms in the same order as one thread walking all pairs does: results are
+    bit-identical for any thread count. Pairs are computed in lanes (see :data:`BATCH`; chunk t
+    uses the scratch rows ``lanes[t]``, ``cross_blocks[t]`` and ``events[t]``); their history
+    lives in ``pstore``. Per-contact results for snapshots are stored only when ``store``.
+    """
+    nchunks = chunk_body.shape[0] - 1
+    for t in prange(nchunks):
+        buf = lanes[t]
+        blk = cross_blocks[t]
+        ev = events[t]
+        e = cross_chunk[t]
+        e_end = cross_chunk[t + 1]
+        while e < e_end:
+            # the crossing pairs, a batch at a time, copied into a block of their own
+            n = min(BATCH, e_end - e)
+            for k in range(n):
+                p = np.uint64(cross[e + k])
+                src = pstore[p >> np.uint64(LANE_SHIFT)]
+                lane = p & np.uint64(LANE_MASK)
+                for c in range(PAIR_FIELDS):
+                    blk[c * BATCH + k] = src[c * BATCH + lane]
+                blk[P_OWN * BATCH + k] = 1.0
+                gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
+                ev[k] = p
+            lane_forces(blk, buf, 0, n, friction, shear_update, dt, cap_total, limit_fn)
+            for k in range(n):
+                p = np.uint64(ev[k])
+                dst = pstore[p >> np.uint64(LANE_SHIFT)]
+                lane = p & np.uint64(LANE_MASK)
+                for c in range(P_XI0, PAIR_FIELDS):
+                    dst[c * BATCH + lane] = blk[c * BATCH + k]
+                for c in range(PG_WIDTH):
+                    pg[p, c] = buf[(L_GX + c) * BATCH + k]
+                if store:
+                    store_lane(buf, k, p, pfn, pft, pslide)
+            e += n
+    for t in prange(nchunks):
+        b0 = np.uint64(chunk_body[t])
+        b1 = np.uint64(chunk_body[t + 1])
+        buf = lanes[t]
+        ev = events[t]
+        for k in range(b0, b1):
+            _start_body(k, f, tq, err, errval, mass, gravity, ext0, extrate, ext_t0, time)
+            for e in range(cross_off[k], cross_off[k + 1]):  # crossing pairs ending here, in order
+                add_row(k, cross_pair[e], 1, pg, f, tq, err, errval, max_overlap)
+        q = np.uint64(chunk_pair[t])  # unsigned indices: no negative-index wrap-around code
+        q_end = np.uint64(chunk_pair[t + 1])
+        while q < q_end:
+            # the chunk's pairs in block q // BATCH
+            base, row, k0, k1 = block_span(q, q_end)
+            blk = pstore[row]
+            for k in range(k0, k1):
+                p = base + k
+                gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
+            lane_forces(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)
+            nadds = 0
+            for k in range(k0, k1):  # the lanes that add something, without a branch
+                ev[nadds] = k
+                nadds += 1 if buf[L_ADDS * BATCH + k] != 0.0 else 0
+            held = b0  # the body whose force and torque are in acc (when holding)
+            holding = False
+            acc = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            for m in range(nadds):
+                k = np.uint64(ev[m])
+                p = base + k
+                i = np.uint64(pi[p])
+                j = np.uint64(pj[p])
+                if j >= b1:  # computed ahead (crossing into a later chunk): add its row
+                    if holding:
+                        put(held, acc, f, tq)
+                        holding = False
+                    add_row(i, p, 0, pg, f, tq, err, errval, max_overlap)
+                    continue
+                if not holding or i != held:
+                    if holding:
+                        put(held, acc, f, tq)
+                    held = i
+                    holding = True
+                    acc = hold(i, f, tq)
+                res = (buf[L_GX * BATCH + k], buf[L_GY * BATCH + k], buf[L_GZ * BATCH + k],
+                       buf[L_TX * BATCH + k], buf[L_TY * BATCH + k], buf[L_TZ * BATCH + k],
+                       buf[L_CRI * BATCH + k], buf[L_CRJ * BATCH + k], buf[L_RATIO * BATCH + k])
+                acc = add_pair(i, j, res, acc, f, tq, err, errval, max_overlap)
+            if holding:
+                put(held, acc, f, tq)
+            if store:
+                for k in range(k0, k1):
+                    p = base + k
+                    if np.uint64(pj[p]) < b1:
+                        store_lane(buf, k, p, pfn, pft, pslide)
+            q = base + k1
+        walls_of_chunk(b0, b1, x, v, w, wstore, wall_off, wall_list, wall_body, wfn, wft, wslide, buf,
+                        friction, shear_update, dt, cap_total, limit_fn, max_overlap, store, f, tq, err, errval)
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _flag_nonfinite(k, f, err, errval):
+    """Flag body k if its total force is not finite (and it has no other error)."""
+    if err[k] == ERR_NONE and not (math.isfinite(f[k, 0]) and math.isfinite(f[k, 1]) and math.isfinite(f[k, 2])):
+        err[k] = ERR_NONFINITE
+        errval[k] = f[k, 0] + f[k, 1] + f[k, 2]
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
+    """Would the next drift take body k more than half the skin from its position at the last
+    neighbour-list build?"""
+    px = x[k, 0] + dt * (v[k, 0] + hdt * f[k, 0] * inv_mass[k]) - x_ref[k, 0]
+    py = x[k, 1] + dt * (v[k, 1] + hdt * f[k, 1] * inv_mass[k]) - x_ref[k, 1]
+    pz = x[k, 2] + dt * (v[k, 2] + hdt * f[k, 2] * inv_mass[k]) - x_ref[k, 2]
+    return px * px + py * py + pz * pz > skin_half_sq
+
+
+@njit(cache=True, parallel=True, error_model="numpy", fastmath={"contract"})
+def run_chunk(nsteps, step0, dt, skin_half_sq,
+              x, v, w, f, tq, x_ref, mass, inv_mass, inv_inertia,
+              ext0, extrate, ext_t0, gravity,
+              pi, pj, pstore, pfn, pft, pslide, pg,
+              chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
+              wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
+              friction, cap_total, limit_fn, max_overlap, err, errval):
+    """Take up to ``nsteps`` velocity-Verlet steps.
+
+    Returns ``(steps_taken, status)``: ``STATUS_DONE``, ``STATUS_REBUILD`` (the next drift would
+    move a body more than half the skin from its position at the last neighbour-list build; the
+    caller rebuilds and calls again) or ``STATUS_ERROR`` (see ``err``/``errval`` per body).
+    Per-contact results for snapshots are stored at the last step only (see
+    :func:`compute_forces`); a chunk that returns early for a rebuild is followed by another.
+    """
+    n = x.shape[0]
+    hdt = 0.5 * dt
+    # The state may come from a rebuild or a restore: check the first drift here; later steps
+    # are checked in the kick loop, in parallel.
+    for k in range(n):
+        if _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
+            return 0, STATUS_REBUILD
+    for s in range(nsteps):
+        for k in prange(n):
+            for c in range(3):
+                v[k, c] += hdt * f[k, c] * inv_mass[k]
+                w[k, c] += hdt * tq[k, c] * inv_inertia[k]
+                x[k, c] += dt * v[k, c]
+        time = (step0 + s + 1) * dt
+        compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
+                       pi, pj, pstore, pfn, pft, pslide, pg,
+                       chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
+                       wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
+                       friction, nsteps > 0, cap_total, limit_fn, max_overlap, s == nsteps - 1, f, tq, err, errval)
+        for k in prange(n):
+            _flag_nonfinite(k, f, err, errval)
+            for c in range(3):
+                v[k, c] += hdt * f[k, c] * inv_mass[k]
+                w[k, c] += hdt * tq[k, c] * inv_inertia[k]
+            if err[k] == ERR_NONE and _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
+                err[k] = FLAG_REBUILD
+        rebuild = False
+        for k in range(n):
+            if err[k] != ERR_NONE:
+                if err[k] != FLAG_REBUILD:
+                    return s + 1, STATUS_ERROR
+                rebuild = True
+                err[k] = ERR_NONE
+        if rebuild:
+            return s + 1, STATUS_REBUILD
+    return nsteps, STATUS_DONE
