@@ -47,9 +47,13 @@ def _parser() -> argparse.ArgumentParser:
                                      "time-step settings (the fill is not repeated)")
     fk.add_argument("run_file", help="a run file that reached the pull")
     fk.add_argument("-s", "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                    help="a pull.*, output.* or simulation.dt/threads/chunk_steps/stability key, e.g. "
-                         "--set pull.rate=5 (repeatable)")
+                    help="a pull.*, output.*, simulation.dt/threads/chunk_steps/stability or "
+                         "scene.tangential_cap/limit_damping key, e.g. --set pull.rate=5 (repeatable)")
     fk.add_argument("--out", required=True, help="output folder of the new run")
+    fk.add_argument("--backend", default=None,
+                    help="pull on this backend (default: the source's); the contact history starts at zero")
+    fk.add_argument("--zero-history", action="store_true",
+                    help="start the pull with zero contact history (the same-engine control of --backend)")
     fk.add_argument("--no-progress", action="store_true")
     fk.add_argument("--force", action="store_true", help="replace a run file already in the output folder")
 
@@ -146,7 +150,8 @@ def _cmd_fork(args: argparse.Namespace) -> int:
         raise ConfigError(f"--out {args.out!r} holds the source run file; choose another folder")
     if out.exists() and not args.force:
         raise ConfigError(f"{str(out)!r} already exists: choose another output folder, or replace it (--force)")
-    run = PulloutRun.fork(args.run_file, args.out, overrides, progress=False if args.no_progress else None)
+    run = PulloutRun.fork(args.run_file, args.out, overrides, progress=False if args.no_progress else None,
+                          backend=args.backend, zero_history=args.zero_history)
     print(f"granfail: fork of {args.run_file} -> {run.path}", file=sys.stderr)
     _print_summary(run.run())
     return EXIT_OK

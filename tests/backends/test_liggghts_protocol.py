@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from granfail import protocol
@@ -85,3 +86,20 @@ def test_cli_runs_the_protocol_on_liggghts(tmp_path):
     assert summary["backend"] == "liggghts" and summary["status"] == "escaped"
     assert RunFile(out / protocol.RUN_FILE).backend == "liggghts"
     assert summary["F_pf_first_motion_N"] > 0
+
+
+def test_numba_packing_pulled_on_liggghts(tmp_path):
+    """A relaxed Numba packing handed to LIGGGHTS (positions, velocities, spins; zero history)."""
+    cfg = small_config()
+    src = tmp_path / "numba"
+    protocol.run(cfg, src, progress=False)
+    summary = protocol.fork(src / protocol.RUN_FILE, tmp_path / "lig", {}, backend="liggghts", progress=False)
+    control = protocol.fork(src / protocol.RUN_FILE, tmp_path / "ctl", {}, zero_history=True, progress=False)
+    assert summary["backend"] == "liggghts" and summary["status"] == "escaped"
+    rf = RunFile(tmp_path / "lig" / protocol.RUN_FILE)
+    assert rf.backend == "liggghts" and "from a numba packing" in rf.events["fork_history"]
+    np.testing.assert_array_equal(rf.snapshot(0).positions[:, 2],
+                                  RunFile(src / protocol.RUN_FILE).snapshot(0).positions[:, 2])
+    # the same state and the same law on both engines: the pulls differ by round-off growth only
+    # (a chaotic packing: the failure force agrees to the spread of perturbed pulls, not bitwise)
+    assert summary["F_pf_escape"] == pytest.approx(control["F_pf_escape"], rel=0.25)

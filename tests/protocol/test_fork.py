@@ -68,6 +68,27 @@ def test_fork_with_another_contact_law_keeps_the_packing(small_run, tmp_path):
     assert np.array_equal(rf.snapshot(0).positions, RunFile(path).snapshot(0).positions)
 
 
+def test_fork_with_zero_history_restarts_the_clock_and_the_contacts(small_run, tmp_path):
+    """The same-engine control of a cross-backend pull: same packing, history zeroed, ramp from 0."""
+    summary, path, cfg = small_run
+    out = tmp_path / "zero"
+    forked = protocol.fork(path, out, {}, zero_history=True, progress=False)
+    assert forked["status"] == "escaped" and forked["backend"] == "numba"
+    assert forked["packing_fraction"] == summary["packing_fraction"] and forked["n_beads"] == summary["n_beads"]
+    rf, src = RunFile(out / protocol.RUN_FILE), RunFile(path)
+    assert rf.events["pull_start"]["time"] == 0.0 and rf.events["pull_start"]["step"] == 0
+    assert "zeroed" in rf.events["fork_history"]
+    first = rf.snapshot(0)
+    assert np.array_equal(first.positions, src.snapshot(0).positions)
+    pull = rf.series["phase"] == protocol.PHASES.index("pull")
+    assert rf.series["F_p"][pull][0] == pytest.approx(cfg["pull"]["rate"] * rf.series["time"][pull][0])
+    # zeroing the history changes the pull (the packing's tangential springs are gone) but not
+    # what the packing is: the failure force stays within the spread between packings
+    assert forked["F_pf_escape"] == pytest.approx(summary["F_pf_escape"], rel=0.3)
+    with pytest.raises(ConfigError, match="zero_history = 'yes' must be True or False"):
+        protocol.fork(path, tmp_path / "bad", {}, zero_history="yes")
+
+
 def test_fork_with_another_time_step_pulls_the_same_packing(small_run, tmp_path):
     # The pull integrated with half the step: same packing, same ramp from the same instant (to
     # within half a step), twice the steps; the failure force moves by integration error only.

@@ -205,7 +205,8 @@ class PulloutRun:
 
     @classmethod
     def fork(cls, source: str | Path, out_dir: str | Path, overrides: Mapping[str, Any], *,
-             progress: bool | None = None) -> "PulloutRun":
+             progress: bool | None = None, backend: str | None = None,
+             zero_history: bool = False) -> "PulloutRun":
         """A new run that pulls the relaxed packing of ``source`` with changed pull/output settings.
 
         The new run starts from the checkpoint ``source`` kept at the start of its pull (same
@@ -224,28 +225,39 @@ class PulloutRun:
             the contact-law options ``scene.tangential_cap`` and ``scene.limit_damping`` (the
             packing and its contact history stay; the law they obey from the pull on changes).
             Any other key would need a new packing and is refused.
+        backend : str, optional
+            Pull on another backend than the source's (the packing's positions, velocities and
+            spins are handed over; the contact history cannot be, so it starts at zero).
+        zero_history : bool
+            Start the pull with zero contact history (shear displacements and contact ages) on
+            the source's backend too: the control for a pull on another backend, which differs
+            from it only by the engine.
         """
         check_fork_keys(overrides)
+        if not isinstance(zero_history, bool):
+            raise ConfigError(f"zero_history = {zero_history!r} must be True or False")
         rf = RunFile(source)
+        if backend is not None and backend != rf.backend:
+            zero_history = True
         if "pull_start" not in rf.events:
             raise ConfigError(f"{str(source)!r} has not reached the pull: it holds no relaxed packing to fork")
         cfg = _config.merge(_config.validate(rf.config), _config.nest(dict(overrides)), "fork")
         _config.check_feasible(cfg)
-        plan = make_plan(cfg, rf.backend)
+        plan = make_plan(cfg, backend or rf.backend)
         target = Path(out_dir) / RUN_FILE
         if target.resolve() == Path(source).resolve():
             raise ConfigError(f"the fork's output {str(target)!r} is its source; choose another folder")
         _check_out_dir(Path(out_dir))
         runlock.acquire(target, "granfail fork")
         try:
-            return cls._fork(rf, cfg, plan, out_dir, progress)
+            return cls._fork(rf, cfg, plan, out_dir, progress, zero_history)
         except BaseException:
             runlock.release(target)
             raise
 
     @classmethod
     def _fork(cls, rf: RunFile, cfg: dict[str, Any], plan: Plan, out_dir: str | Path,
-              progress: bool | None) -> "PulloutRun":
+              progress: bool | None, zero_history: bool = False) -> "PulloutRun":
         source = rf.path
         ckpt = RunFileWriter(source).read_checkpoint(PULL_START)
         scene = scene_from_checkpoint(ckpt)
@@ -254,21 +266,19 @@ class PulloutRun:
         if model != scene.contact_model:  # the contact law may change; the packing stays
             scene = scene.replace(contact_model=model)
             scene_toml = Scene.from_dict(tomllib.loads(scene_toml)).replace(contact_model=model).to_toml()
-        sim = Simulator.create(plan.backend, scene, plan.options)
-        sim_state = dict(ckpt["sim_state"])
-        new_dt = float(sim_state.get("dt", plan.dt)) != plan.dt
-        if new_dt:
-            if sim_state.get("backend") != "numba":
-                raise ConfigError(f"simulation.dt = {plan.dt!r}: a fork with another time step is supported on "
-                                  f"the numba backend only (this run: {rf.backend!r})")
-            # Same instant on the new step's clock (to within half a step); the ramp restarts there.
-            sim_state["step"] = int(round(int(sim_state["step"]) * float(sim_state["dt"]) / plan.dt))
-            sim_state["dt"] = plan.dt
-        sim.restore_state(sim_state)
+        if zero_history:
+            # A fresh simulator from the packing (history zero, clock at 0); the ramp restarts there.
+            sim = Simulator.create(plan.backend, scene.replace(external_forces=[]), plan.options)
+            new_dt = True
+        else:
+            sim = cls._restored(plan, scene, dict(ckpt["sim_state"]), rf.backend)
+            new_dt = sim.options.dt != float(ckpt["sim_state"].get("dt", plan.dt))
         p = ckpt["protocol"]
         state = p["state"]
         ev = state["events"]
         ev["forked_from"] = str(source)
+        if zero_history:
+            ev["fork_history"] = f"zeroed (pulled on {plan.backend} from a {rf.backend} packing)"
         if new_dt:
             ev["pull_start"] |= {"time": sim.time, "step": sim.step_count}
             state["phase_start"], state["time"], state["step"] = sim.time, sim.time, sim.step_count
@@ -287,6 +297,20 @@ class PulloutRun:
         run._start_pull(snap, apply_force=new_dt or cfg["pull"]["rate"] != rf.config["pull"]["rate"])
         run.checkpoint()
         return run
+
+    @staticmethod
+    def _restored(plan: Plan, scene: Scene, sim_state: dict[str, Any], source_backend: str) -> Simulator:
+        """A simulator in the source's saved state (history included), on ``plan``'s time step."""
+        sim = Simulator.create(plan.backend, scene, plan.options)
+        if float(sim_state.get("dt", plan.dt)) != plan.dt:
+            if sim_state.get("backend") != "numba":
+                raise ConfigError(f"simulation.dt = {plan.dt!r}: a fork with another time step is supported on "
+                                  f"the numba backend only (this run: {source_backend!r})")
+            # Same instant on the new step's clock (to within half a step); the ramp restarts there.
+            sim_state["step"] = int(round(int(sim_state["step"]) * float(sim_state["dt"]) / plan.dt))
+            sim_state["dt"] = plan.dt
+        sim.restore_state(sim_state)
+        return sim
 
     # ---------------------------------------------------------------------------------- loop
     def run(self) -> dict[str, Any]:
@@ -752,9 +776,10 @@ def run(cfg: Mapping[str, Any], out_dir: str | Path, *, backend: str | None = No
 
 
 def fork(source: str | Path, out_dir: str | Path, overrides: Mapping[str, Any], *,
-         progress: bool | None = None) -> dict[str, Any]:
-    """Pull the relaxed packing of ``source`` again with changed ``pull.*``/``output.*`` settings."""
-    return PulloutRun.fork(source, out_dir, overrides, progress=progress).run()
+         progress: bool | None = None, backend: str | None = None, zero_history: bool = False) -> dict[str, Any]:
+    """Pull the relaxed packing of ``source`` again with changed settings (see :meth:`PulloutRun.fork`)."""
+    return PulloutRun.fork(source, out_dir, overrides, progress=progress, backend=backend,
+                           zero_history=zero_history).run()
 
 
 def resume(path: str | Path, *, backend: str | None = None, progress: bool | None = None,
