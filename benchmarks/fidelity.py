@@ -92,6 +92,9 @@ class Variant:
     pull_rate: float
     source: str | None = None
     overrides: dict[str, Any] = field(default_factory=dict)
+    #: Pull on this backend (forks; the packing is always Numba's) and with zeroed history.
+    backend: str = "numba"
+    zero_history: bool = False
 
     @property
     def full_fidelity(self) -> bool:
@@ -260,7 +263,8 @@ def _command(runs: Path, v: Variant, state: str) -> list[str]:
     flags = [x for s in sets for x in ("--set", s)]
     if v.source is None:
         return exe + ["run", "--preset", "reference", *flags, "--out", str(runs / v.name), "--force"]
-    return exe + ["fork", str(runs / v.source / "run.h5"), *flags, "--out", str(runs / v.name), "--force"]
+    engine = (["--backend", v.backend] if v.backend != "numba" else []) + (["--zero-history"] if v.zero_history else [])
+    return exe + ["fork", str(runs / v.source / "run.h5"), *flags, *engine, "--out", str(runs / v.name), "--force"]
 
 
 def _ready(runs: Path, v: Variant) -> bool:
