@@ -17,10 +17,7 @@ from .stores import (BATCH, M_ADDS, M_CR, M_DIST, M_FNX, M_FNY, M_FNZ, M_FTX, M_
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def wall_lane_forces(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn):
-    """Contact forces of wall lanes ``k0:k1`` (see :func:`_wall_lane_forces_loop`), with the
-    SPEC law compiled in as constants where no contact-law option is on: a run-time test of an
-    option inside the loop stops it from vectorising (measured 15-20 % slower), and the options'
-    loop is a call of its own, compiled once, not inlined into every caller."""
+    """Wall lanes ``k0:k1``: the SPEC law inlined, the options' loop called (why: :func:`.pair_lanes.lane_forces`)."""
     if cap_total or limit_fn:
         wall_lane_forces_with_options(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)
     else:
