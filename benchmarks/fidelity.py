@@ -116,7 +116,7 @@ def pack(prep: str, youngs: float, seed: int, dt: float | None = None, group: st
 
 
 #: Contact-law options a fork can switch on (issue 13), by the tag its name gets.
-LAWS: dict[str, dict[str, Any]] = {"capT_limD": {"scene.tangential_cap": "total", "scene.limit_damping": True}}
+LAWS: dict[str, dict[str, Any]] = {"capT_limD": {"simulation.tangential_cap": "total", "simulation.limit_damping": True}}
 
 
 def fork(source: Variant, rate: float, dt: float | None = None, group: str = "fork", law: str | None = None) -> Variant:
@@ -335,8 +335,9 @@ def measure(runs: Path, v: Variant) -> dict[str, Any]:
         "F_pf_first_motion_N": s["F_pf_first_motion_N"], "F_pf_escape_N": esc_n, "F0_N": f0,
         "status": s["status"], "packing_fraction": s["packing_fraction"], "n_beads": s["n_beads"],
         "stress_state_N": s["stress_state_N"],
-        "tangential_cap": rf.config["scene"].get("tangential_cap", "spring"),
-        "limit_damping": bool(rf.config["scene"].get("limit_damping", False)),
+        # (the first runs of the options kept them under [scene]; they are [simulation] keys now)
+        "tangential_cap": rf.config["simulation"].get("tangential_cap", rf.config["scene"].get("tangential_cap", "spring")),
+        "limit_damping": bool(rf.config["simulation"].get("limit_damping", rf.config["scene"].get("limit_damping", False))),
     }
     if esc_n:
         # Creep before failure: the rise (D_i) at half and at 0.9 of the escape force.

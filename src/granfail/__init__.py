@@ -10,8 +10,8 @@ Main entry points
 
 from .errors import (BackendNotAvailableError, ConfigError, GranfailError, NumericalBlowUpError,
                      StabilityError)
-from .scene import (Bodies, ContactModel, CylinderWall, ExternalForce, Material, PairProperties, PlaneWall,
-                    Scene, Sphere)
+from .scene import (Bodies, CylinderWall, ExternalForce, Material, PairProperties, PlaneWall, Scene,
+                    Sphere)
 from .simulator import (Simulator, SimulatorOptions, StabilityReport, available_backends,
                         get_backend, register_backend, stability_report)
 from .snapshot import KIND_BEAD, KIND_INTRUDER, KIND_NAMES, ContactSet, Snapshot
@@ -19,7 +19,7 @@ from .snapshot import KIND_BEAD, KIND_INTRUDER, KIND_NAMES, ContactSet, Snapshot
 __version__ = "0.1.0"
 
 __all__ = [
-    "BackendNotAvailableError", "Bodies", "ConfigError", "ContactModel", "ContactSet", "CylinderWall", "ExternalForce",
+    "BackendNotAvailableError", "Bodies", "ConfigError", "ContactSet", "CylinderWall", "ExternalForce",
     "GranfailError", "KIND_BEAD", "KIND_INTRUDER", "KIND_NAMES", "Material", "NumericalBlowUpError",
     "PairProperties", "PlaneWall", "Scene", "Simulator", "SimulatorOptions", "Snapshot", "Sphere",
     "StabilityError", "StabilityReport", "available_backends", "get_backend", "register_backend",

@@ -60,9 +60,6 @@ SCHEMA: dict[str, dict[str, Key] | Key] = {
         "mu_bead_bead": Key(None, _F, low=0, high=10, nullable=True, help="override of one friction coefficient"),
         "mu_bead_side": Key(None, _F, low=0, high=10, nullable=True, help="override of one friction coefficient"),
         "youngs_scale": Key(1.0, _F, low=1e-6, high=1, help="multiplies every Young's modulus"),
-        "tangential_cap": Key("spring", str, choices=("spring", "total"),
-                              help="what mu |F_n| caps: the tangential spring (LIGGGHTS, SPEC) or spring plus damping"),
-        "limit_damping": Key(False, bool, help="never let the damped normal force turn attractive (LIGGGHTS limitForce)"),
     },
     "simulation": {
         "dt": Key("auto", (str, int, float), help="time step in s, or 'auto' = dt_reference / sqrt(youngs_scale)"),
@@ -73,6 +70,10 @@ SCHEMA: dict[str, dict[str, Key] | Key] = {
         "stability": Key("error", str, choices=("error", "warn")),
         "max_rayleigh_fraction": Key(0.3, _F, low=0, high=1, low_open=True,
                                      help="largest allowed dt / Rayleigh time step"),
+        "tangential_cap": Key("spring", str, choices=("spring", "total"),
+                              help="what mu |F_n| caps: the tangential spring (SPEC, LIGGGHTS) or spring plus "
+                                   "damping (numba only)"),
+        "limit_damping": Key(False, bool, help="never let the damped normal force turn attractive (numba only)"),
     },
     "fill": {
         "mass_flow_rate": Key(0.5, _F, low=1e-3, high=100, help="poured mass per second (kg/s)"),

@@ -112,48 +112,6 @@ class PairProperties:
                            check_real(self.restitution, "restitution", low=0.0, high=1.0))
 
 
-#: Allowed values of :attr:`ContactModel.tangential_cap`.
-TANGENTIAL_CAPS = ("spring", "total")
-
-
-@dataclass(frozen=True)
-class ContactModel:
-    """Options of the Hertz-Mindlin contact law that depart from the LIGGGHTS default.
-
-    The defaults are SPEC section 2 exactly (LIGGGHTS ``hertz tangential history``).
-
-    Parameters
-    ----------
-    tangential_cap : {"spring", "total"}
-        What the Coulomb limit ``mu |F_n|`` caps. ``"spring"`` (LIGGGHTS): the spring force
-        ``k_t |xi|`` is tested and, while the contact sticks, the tangential damping is added on
-        top without a cap, so the total tangential force can exceed the limit. ``"total"`` (as
-        LAMMPS's granular ``mindlin``/``linear_history`` tangential models): spring plus damping
-        is capped, and on sliding the shear history is reset so that the spring alone gives the
-        capped force minus the damping, ``k_t xi = -(F_t + gamma_t v_t)``.
-    limit_damping : bool
-        If true, the normal force (spring plus damping) never turns attractive: a contact that
-        separates faster than its spring pushes gives ``F_n = 0`` (and so no friction) instead
-        of a pull (LIGGGHTS ``limitForce on``, LAMMPS ``limit_damping``).
-    """
-
-    tangential_cap: str = "spring"
-    limit_damping: bool = False
-
-    def __post_init__(self) -> None:
-        if self.tangential_cap not in TANGENTIAL_CAPS:
-            raise ConfigError(f"contact model: tangential_cap = {self.tangential_cap!r}; allowed: "
-                              + ", ".join(repr(c) for c in TANGENTIAL_CAPS))
-        if not isinstance(self.limit_damping, (bool, np.bool_)):
-            raise ConfigError(f"contact model: limit_damping = {self.limit_damping!r} must be true or false")
-        object.__setattr__(self, "limit_damping", bool(self.limit_damping))
-
-    @property
-    def is_default(self) -> bool:
-        """True for the SPEC / LIGGGHTS contact law."""
-        return self == ContactModel()
-
-
 @dataclass(frozen=True)
 class PlaneWall:
     """An infinite plane; bodies live on the side its ``normal`` points to."""
@@ -322,7 +280,7 @@ def _pair_key(a: str, b: str) -> tuple[str, str]:
     return (a, b) if a <= b else (b, a)
 
 
-_SCENE_KEYS = {"name", "gravity", "materials", "pairs", "walls", "bodies", "external_forces", "contact_model"}
+_SCENE_KEYS = {"name", "gravity", "materials", "pairs", "walls", "bodies", "external_forces"}
 
 
 class Scene:
@@ -338,8 +296,6 @@ class Scene:
     walls : sequence of PlaneWall or CylinderWall
     gravity : 3 floats, m/s^2
     external_forces : sequence of ExternalForce
-    contact_model : ContactModel
-        Departures from the SPEC contact law (default: none).
     name : str
         Free-form label.
 
@@ -353,12 +309,8 @@ class Scene:
     def __init__(self, *, materials: Sequence[Material], pairs: Mapping[tuple[str, str], PairProperties],
                  bodies: Bodies | Sequence[Sphere] = (), walls: Sequence[Wall] = (),
                  gravity: Sequence[float] = (0.0, 0.0, -9.81),
-                 external_forces: Sequence[ExternalForce] = (), name: str = "",
-                 contact_model: ContactModel = ContactModel()) -> None:
+                 external_forces: Sequence[ExternalForce] = (), name: str = "") -> None:
         self.name = str(name)
-        if not isinstance(contact_model, ContactModel):
-            raise ConfigError(f"contact_model must be a ContactModel, got {contact_model!r}")
-        self.contact_model = contact_model
         self.materials: dict[str, Material] = {}
         for m in materials:
             if not isinstance(m, Material):
@@ -507,8 +459,7 @@ class Scene:
     def replace(self, **changes: Any) -> "Scene":
         """A new scene with some constructor arguments replaced (validated again)."""
         args = dict(materials=list(self.materials.values()), pairs=dict(self.pairs), bodies=self.bodies,
-                    walls=self.walls, gravity=self.gravity, external_forces=self.external_forces, name=self.name,
-                    contact_model=self.contact_model)
+                    walls=self.walls, gravity=self.gravity, external_forces=self.external_forces, name=self.name)
         args.update(changes)
         return Scene(**args)
 
@@ -546,7 +497,7 @@ class Scene:
             else:
                 walls.append({"type": "cylinder", "name": w.name, "material": w.material,
                               "radius": w.radius, "center": list(w.center)})
-        out: dict[str, Any] = {
+        return {
             "name": self.name,
             "gravity": list(self.gravity),
             "materials": [{"name": m.name, "youngs_modulus": m.youngs_modulus, "poisson_ratio": m.poisson_ratio,
@@ -558,10 +509,6 @@ class Scene:
             "external_forces": [{"body": f.body, "constant": list(f.constant), "rate": list(f.rate),
                                  "start_time": f.start_time} for f in self.external_forces],
         }
-        if not self.contact_model.is_default:  # (absent = the SPEC law: older files read the same)
-            out["contact_model"] = {"tangential_cap": self.contact_model.tangential_cap,
-                                    "limit_damping": self.contact_model.limit_damping}
-        return out
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Scene":
@@ -595,13 +542,9 @@ class Scene:
                    for k, row in enumerate(_list(data, "bodies"))]
         forces = [_build(ExternalForce, row, f"external_forces[{k}]", {"body", "constant", "rate", "start_time"})
                   for k, row in enumerate(_list(data, "external_forces"))]
-        model = data.get("contact_model", {})
-        if not isinstance(model, Mapping):
-            raise ConfigError(f"contact_model must be a table, got {model!r}")
-        _no_unknown(model, {"tangential_cap", "limit_damping"}, "contact_model")
         return cls(materials=mats, pairs=pairs, bodies=spheres, walls=walls,
                    gravity=data.get("gravity", (0.0, 0.0, -9.81)), external_forces=forces,
-                   name=data.get("name", ""), contact_model=ContactModel(**model))
+                   name=data.get("name", ""))
 
     @classmethod
     def from_toml(cls, path: str | Path) -> "Scene":

@@ -23,7 +23,7 @@ from typing import Mapping
 import numpy as np
 
 from .errors import ConfigError
-from .scene import (Bodies, ContactModel, CylinderWall, Material, PairProperties, PlaneWall, Scene, Sphere,
+from .scene import (Bodies, CylinderWall, Material, PairProperties, PlaneWall, Scene, Sphere,
                     check_real)
 from .snapshot import KIND_BEAD
 
@@ -63,8 +63,7 @@ class ColumnGeometry:
 def pullout_column(*, column_diameter: float = 1.49, fill_height: float = 4.18,
                    bead_diameter: float | None = None, units: str = "D_i",
                    friction: str | Mapping[str, float] = "table1",
-                   youngs_scale: float = 1.0,
-                   contact_model: ContactModel = ContactModel()) -> tuple[Scene, ColumnGeometry]:
+                   youngs_scale: float = 1.0) -> tuple[Scene, ColumnGeometry]:
     """The column of SPEC section 1 with the intruder resting on the floor, and no beads yet.
 
     Parameters
@@ -82,8 +81,6 @@ def pullout_column(*, column_diameter: float = 1.49, fill_height: float = 4.18,
         ``bead_side`` (missing keys take Table 1 values): the study's "each lowered alone".
     youngs_scale : float
         Multiplies every Young's modulus (softening for cheaper runs; 1 = full fidelity).
-    contact_model : ContactModel
-        Departures from the SPEC contact law (default none; see :class:`~granfail.scene.ContactModel`).
 
     Returns
     -------
@@ -131,7 +128,7 @@ def pullout_column(*, column_diameter: float = 1.49, fill_height: float = 4.18,
                       kind="intruder", name="intruder")
     walls = [PlaneWall("floor", "floor", (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
              CylinderWall("side", "pvc", 0.5 * dc)]
-    scene = Scene(materials=mats, pairs=pairs, bodies=[intruder], walls=walls, contact_model=contact_model,
+    scene = Scene(materials=mats, pairs=pairs, bodies=[intruder], walls=walls,
                   name=f"pullout Dc={dc / di:.3g}Di H={h / di:.3g}Di d={d * 1e3:.3g}mm")
     return scene, ColumnGeometry(dc, h, d, di)
 

@@ -25,6 +25,8 @@ from .scene import Bodies, ExternalForce, Scene, check_real
 from .snapshot import Snapshot
 
 _STABILITY_POLICIES = ("error", "warn")
+#: Allowed values of :attr:`SimulatorOptions.tangential_cap`.
+TANGENTIAL_CAPS = ("spring", "total")
 
 
 @dataclass(frozen=True)
@@ -52,6 +54,15 @@ class SimulatorOptions:
         A contact overlap above this fraction of the smaller radius is a numerical blow-up.
     chunk_steps : int
         Steps taken inside compiled code between returns to Python.
+    tangential_cap : {"spring", "total"}
+        What the Coulomb limit ``mu |F_n|`` caps. ``"spring"`` (SPEC, LIGGGHTS): the spring force
+        ``k_t |xi|`` is tested and, while a contact sticks, the tangential damping is added on
+        top without a cap. ``"total"``: spring plus damping is tested and capped; on sliding the
+        spring is set to carry the capped force, ``k_t xi = -F_t`` (docs/engine.md). Numba only.
+    limit_damping : bool
+        If true, the damped normal force never turns attractive (``F_n = max(F_n, 0)``, as
+        LAMMPS's granular ``limit_damping``); a separating contact then has no friction either.
+        Numba only.
     """
 
     dt: float = 5e-7
@@ -63,6 +74,8 @@ class SimulatorOptions:
     impact_velocity: float | None = None
     max_overlap_fraction: float = 0.25
     chunk_steps: int = 1000
+    tangential_cap: str = "spring"
+    limit_damping: bool = False
 
     def __post_init__(self) -> None:
         check_real(self.dt, "dt", low=0.0, low_open=True)
@@ -80,6 +93,17 @@ class SimulatorOptions:
         check_real(self.max_overlap_fraction, "max_overlap_fraction", low=0.0, high=1.0, low_open=True)
         if not isinstance(self.chunk_steps, int) or isinstance(self.chunk_steps, bool) or self.chunk_steps < 1:
             raise ConfigError(f"chunk_steps = {self.chunk_steps!r} must be a positive integer")
+        if self.tangential_cap not in TANGENTIAL_CAPS:
+            raise ConfigError(f"tangential_cap = {self.tangential_cap!r}; allowed: "
+                              + ", ".join(repr(c) for c in TANGENTIAL_CAPS))
+        if not isinstance(self.limit_damping, (bool, np.bool_)):
+            raise ConfigError(f"limit_damping = {self.limit_damping!r} must be True or False")
+        object.__setattr__(self, "limit_damping", bool(self.limit_damping))
+
+    @property
+    def spec_contact_law(self) -> bool:
+        """True when neither contact-law option departs from SPEC section 2 (the LIGGGHTS law)."""
+        return self.tangential_cap == "spring" and not self.limit_damping
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any]) -> "SimulatorOptions":

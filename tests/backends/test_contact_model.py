@@ -1,4 +1,4 @@
-"""Contact-law options (:class:`granfail.ContactModel`): what they fix, and that the default is the SPEC law.
+"""Contact-law options (``SimulatorOptions.tangential_cap``, ``limit_damping``): what they fix; the default is SPEC's.
 
 The oblique impact of a sphere on a plane in gross sliding (v_n = 1 m/s, v_t = 3 m/s, mu = 0.1)
 has a rigid-body answer: the tangential impulse is mu times the normal impulse, so the rebound
@@ -12,17 +12,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from granfail import ConfigError, ContactModel, Scene, Simulator
+from granfail import ConfigError, Simulator, SimulatorOptions
 from tests.helpers import R, make, sphere_on_floor
 
 VN, VT, MU = 1.0, 3.0, 0.1
-BOTH = ContactModel(tangential_cap="total", limit_damping=True)
+SPEC: dict = {}
+BOTH = {"tangential_cap": "total", "limit_damping": True}
 
 
-def _impact(backend: str, restitution: float, model: ContactModel) -> tuple[np.ndarray, np.ndarray]:
+def _impact(backend: str, restitution: float, model: dict) -> tuple[np.ndarray, np.ndarray]:
     scene = sphere_on_floor(friction=MU, restitution=restitution, velocity=(VT, 0.0, -VN), height=R + 1e-6,
-                            gravity=0.0).replace(contact_model=model)
-    sim = make(backend, scene, dt=1e-8, impact_velocity=1.1 * np.hypot(VN, VT))
+                            gravity=0.0)
+    sim = make(backend, scene, dt=1e-8, impact_velocity=1.1 * np.hypot(VN, VT), **model)
     sim.step(10_100)  # 1 us to touch, then about 20 contact times
     snap = sim.snapshot()
     assert len(snap.wall_contacts) == 0, "still in contact"
@@ -37,7 +38,7 @@ def _spin_excess(v: np.ndarray, w: np.ndarray) -> float:
 
 def test_default_law_spins_too_fast_on_both_backends(backend):
     """The artefact the options exist for, measured where the issue measured it (e = 0.5)."""
-    v, w = _impact(backend, 0.5, ContactModel())
+    v, w = _impact(backend, 0.5, SPEC)
     assert v[2] / VN == pytest.approx(0.5, rel=1e-3)
     assert _spin_excess(v, w) == pytest.approx(0.165, abs=0.005)
 
@@ -50,39 +51,26 @@ def test_both_options_give_the_rigid_body_impulse_ratio(restitution):
     assert (VT - v[0]) / (MU * (v[2] + VN)) == pytest.approx(1.0, abs=0.02)
 
 
-def test_limit_damping_raises_the_restitution_at_low_e(backend):
+def test_limit_damping_raises_the_restitution_at_low_e():
     """Without the attractive tail the sphere leaves faster than the damping's e says (0.397 for
-    e = 0.3): the mapping e -> damping assumes the tail. Measured, so that it is documented."""
-    v, _ = _impact(backend, 0.3, ContactModel(limit_damping=True))
+    e = 0.3): the mapping e -> damping assumes the tail. Measured, so that it is documented
+    (LIGGGHTS ``limitForce on`` gives the same 0.3971)."""
+    v, _ = _impact("numba", 0.3, {"limit_damping": True})
     assert v[2] / VN == pytest.approx(0.397, abs=0.002)
 
 
 def test_each_option_alone_is_not_enough():
     """Total cap alone: the tensile tail still brings friction; limit alone: damping still uncapped."""
-    for model, low in ((ContactModel(tangential_cap="total"), 0.10), (ContactModel(limit_damping=True), 0.20)):
+    for model, low in (({"tangential_cap": "total"}, 0.10), ({"limit_damping": True}, 0.20)):
         v, w = _impact("numba", 0.3, model)
         assert _spin_excess(v, w) > low, model
-
-
-def test_limit_damping_backends_agree():
-    """LIGGGHTS ``limitForce on`` and the numba option are the same law."""
-    pytest.importorskip("granfail.backends.liggghts")
-    import shutil
-
-    if shutil.which("liggghts") is None:
-        pytest.skip("LIGGGHTS binary 'liggghts' not on PATH")
-    model = ContactModel(limit_damping=True)
-    vn, wn = _impact("numba", 0.5, model)
-    vl, wl = _impact("liggghts", 0.5, model)
-    np.testing.assert_allclose(vl, vn, rtol=1e-6, atol=1e-9)
-    np.testing.assert_allclose(wl, wn, rtol=1e-6, atol=1e-6)
 
 
 def test_total_cap_keeps_sliding_to_rolling():
     """A sphere launched sliding on a plane rolls at 5/7 of its speed (any Coulomb law must give it)."""
     v0, mu = 0.5, 0.3
-    scene = sphere_on_floor(friction=mu, restitution=0.3, velocity=(v0, 0.0, 0.0)).replace(contact_model=BOTH)
-    sim = make("numba", scene, dt=2e-7)
+    scene = sphere_on_floor(friction=mu, restitution=0.3, velocity=(v0, 0.0, 0.0))
+    sim = make("numba", scene, dt=2e-7, **BOTH)
     sim.step(int(1.5 * 2 * v0 / (7 * mu * 9.81) / 2e-7))
     snap = sim.snapshot()
     assert snap.velocities[0, 0] == pytest.approx(5.0 / 7.0 * v0, rel=0.01)
@@ -92,8 +80,8 @@ def test_total_cap_keeps_sliding_to_rolling():
 def test_total_cap_sticking_contact_rolls_a_pushed_sphere():
     """A horizontal push F through the centre, well inside the friction limit: the contact sticks
     and the sphere rolls with a = (5/7) F / m, friction -(2/7) F (the cap changes only sliding)."""
-    scene = sphere_on_floor(friction=0.5, restitution=0.5).replace(contact_model=BOTH)
-    sim = make("numba", scene, dt=2e-7)
+    scene = sphere_on_floor(friction=0.5, restitution=0.5)
+    sim = make("numba", scene, dt=2e-7, **BOTH)
     sim.step(5000)
     snap0 = sim.snapshot()
     x0, t0 = snap0.positions[0, 0], sim.time
@@ -109,29 +97,21 @@ def test_total_cap_sticking_contact_rolls_a_pushed_sphere():
     assert not snap.wall_contacts.sliding[0]
 
 
-def test_liggghts_refuses_the_total_cap_before_starting(tmp_path):
-    from granfail.backends.liggghts import script
-
-    scene = sphere_on_floor().replace(contact_model=ContactModel(tangential_cap="total"))
-    with pytest.raises(ConfigError, match="tangential_cap = 'total' is not available on the LIGGGHTS"):
-        script.contact_keywords(scene)
-    assert script.contact_keywords(sphere_on_floor().replace(contact_model=ContactModel(limit_damping=True))) \
-        == "limitForce on"
-    assert script.contact_keywords(sphere_on_floor()) == ""
+@pytest.mark.parametrize("option, value", [("tangential_cap", "total"), ("limit_damping", True)])
+def test_liggghts_refuses_the_options_before_starting(monkeypatch, option, value):
+    # refused before the program is looked for: the same error with or without LIGGGHTS installed
+    monkeypatch.setenv("PATH", "")
+    with pytest.raises(ConfigError, match=f"{option} = {value!r} is not available on the LIGGGHTS backend"):
+        Simulator.create("liggghts", sphere_on_floor(), dt=1e-7, **{option: value})
 
 
-def test_contact_model_validation_and_toml_round_trip():
+def test_options_are_validated_and_stored():
     with pytest.raises(ConfigError, match="tangential_cap = 'both'; allowed: 'spring', 'total'"):
-        ContactModel(tangential_cap="both")
-    with pytest.raises(ConfigError, match="limit_damping = 'yes' must be true or false"):
-        ContactModel(limit_damping="yes")
-    scene = sphere_on_floor().replace(contact_model=BOTH)
-    back = Scene.from_dict(scene.to_dict())
-    assert back.contact_model == BOTH
-    assert "contact_model" not in sphere_on_floor().to_dict()  # the SPEC law writes nothing (old files read alike)
-    data = scene.to_dict()
-    data["contact_model"] = {"tangential_cap": "total", "limit": True}
-    with pytest.raises(ConfigError, match="limit"):
-        Scene.from_dict(data)
-    sim = Simulator.create("numba", scene, dt=1e-7)
-    assert sim.current_scene().contact_model == BOTH
+        SimulatorOptions(tangential_cap="both")
+    with pytest.raises(ConfigError, match="limit_damping = 'yes' must be True or False"):
+        SimulatorOptions(limit_damping="yes")
+    opts = SimulatorOptions(dt=1e-7, **BOTH)
+    assert SimulatorOptions.from_mapping(opts.to_dict()) == opts
+    assert not opts.spec_contact_law and SimulatorOptions().spec_contact_law
+    sim = Simulator.create("numba", sphere_on_floor(), dt=1e-7, **BOTH)
+    assert sim.options.tangential_cap == "total" and sim.options.limit_damping

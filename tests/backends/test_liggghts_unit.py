@@ -50,7 +50,7 @@ def test_script_refuses_a_tampered_material_name(tmp_path, monkeypatch):
     wall = PlaneWall("floor", "steel")
     object.__setattr__(wall, "material", "steel & shell touch pwned")
     with pytest.raises((ConfigError, KeyError)):
-        script.wall_fix(wall, {"steel & shell touch pwned": 2}, scene)
+        script.wall_fix(wall, {"steel & shell touch pwned": 2})
     evil_scene = scene.replace()
     evil_scene.materials["glass"] = evil
     object.__setattr__(evil, "youngs_modulus", "1 & shell touch pwned")

@@ -47,24 +47,16 @@ def test_fork_names_an_unknown_key(small_run, tmp_path):
 
 
 def test_fork_with_another_contact_law_keeps_the_packing(small_run, tmp_path):
-    """scene.tangential_cap / scene.limit_damping may change at the pull: same packing, new law, recorded."""
-    from granfail import ContactModel
-    from granfail.protocol.driver import scene_from_checkpoint
-    from granfail.runfile import RunFileWriter
-    from granfail.scene import Scene
-
+    """simulation.tangential_cap / limit_damping may change at the pull: same packing, new law, recorded."""
     summary, path, _ = small_run
     out = tmp_path / "law"
-    forked = protocol.fork(path, out, {"scene.tangential_cap": "total", "scene.limit_damping": True}, progress=False)
+    forked = protocol.fork(path, out, {"simulation.tangential_cap": "total", "simulation.limit_damping": True},
+                           progress=False)
     assert forked["status"] == "escaped" and forked["packing_fraction"] == summary["packing_fraction"]
     assert forked["F_pf_escape"] != summary["F_pf_escape"]  # the law acts
     rf = RunFile(out / protocol.RUN_FILE)
-    assert rf.config["scene"]["tangential_cap"] == "total" and rf.config["scene"]["limit_damping"] is True
-    import tomllib
-
-    assert Scene.from_dict(tomllib.loads(rf.attrs["scene_toml"])).contact_model == ContactModel("total", True)
-    ckpt = RunFileWriter(out / protocol.RUN_FILE).read_checkpoint()
-    assert scene_from_checkpoint(ckpt).contact_model == ContactModel("total", True)
+    assert rf.config["simulation"]["tangential_cap"] == "total" and rf.config["simulation"]["limit_damping"] is True
+    assert rf.options["tangential_cap"] == "total" and rf.options["limit_damping"] is True
     assert np.array_equal(rf.snapshot(0).positions, RunFile(path).snapshot(0).positions)
 
 

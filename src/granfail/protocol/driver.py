@@ -38,7 +38,7 @@ from ..snapshot import Snapshot
 from ..units import Scales
 from .failure import FailureDetector
 from .fill import bead_bodies, beads_above, insertion_positions
-from .plan import Plan, contact_model_of, make_plan
+from .plan import Plan, make_plan
 from .progress import PhaseProgress
 from .relax import rest_check
 
@@ -54,7 +54,7 @@ FORK_SECTIONS = ("pull", "output")
 #: Single keys outside those sections a fork may change: how the pull is integrated, not what
 #: is pulled (the time step is measured against the packing's own, see docs/protocol.md).
 FORK_KEYS = ("simulation.dt", "simulation.threads", "simulation.chunk_steps", "simulation.stability",
-             "simulation.max_rayleigh_fraction", "scene.tangential_cap", "scene.limit_damping")
+             "simulation.max_rayleigh_fraction", "simulation.tangential_cap", "simulation.limit_damping")
 #: Shortest wall time between two checkpoints taken for the interval (s).
 MIN_CHECKPOINT_S = 2.0
 #: Test hook: kill the process (SIGKILL) right after this many checkpoints of one process.
@@ -222,7 +222,7 @@ class PulloutRun:
         overrides : mapping of dotted key -> value
             ``pull.*`` and ``output.*`` keys and the integration keys of :data:`FORK_KEYS`
             (``simulation.dt``: the pull is integrated with another time step; numba backend) and
-            the contact-law options ``scene.tangential_cap`` and ``scene.limit_damping`` (the
+            the contact-law options ``simulation.tangential_cap`` and ``simulation.limit_damping`` (the
             packing and its contact history stay; the law they obey from the pull on changes).
             Any other key would need a new packing and is refused.
         backend : str, optional
@@ -262,10 +262,6 @@ class PulloutRun:
         ckpt = RunFileWriter(source).read_checkpoint(PULL_START)
         scene = scene_from_checkpoint(ckpt)
         scene_toml = rf.attrs["scene_toml"]
-        model = contact_model_of(cfg)
-        if model != scene.contact_model:  # the contact law may change; the packing stays
-            scene = scene.replace(contact_model=model)
-            scene_toml = Scene.from_dict(tomllib.loads(scene_toml)).replace(contact_model=model).to_toml()
         if zero_history:
             # A fresh simulator from the packing (history zero, clock at 0); the ramp restarts there.
             sim = Simulator.create(plan.backend, scene.replace(external_forces=[]), plan.options)

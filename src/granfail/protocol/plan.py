@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import scenes
 from ..errors import ConfigError, StabilityError
-from ..scene import ContactModel, Scene
+from ..scene import Scene
 from ..simulator import SimulatorOptions, get_backend, stability_report
 from ..units import time_unit
 from .fill import bead_bodies, target_count
@@ -90,12 +90,6 @@ def _check_blocks(cfg: Mapping[str, Any], dt: float, tu: float) -> None:
                           "raise pull.rate or lower pull.max_force")
 
 
-def contact_model_of(cfg: Mapping[str, Any]) -> ContactModel:
-    """The contact model a validated configuration asks for (``scene.tangential_cap``, ``scene.limit_damping``)."""
-    sc = cfg["scene"]
-    return ContactModel(tangential_cap=sc["tangential_cap"], limit_damping=sc["limit_damping"])
-
-
 def make_plan(cfg: Mapping[str, Any], backend: str | None = None) -> Plan:
     """Derive the :class:`Plan` of a validated config; raises ConfigError/StabilityError early."""
     backend = backend or cfg["backend"]
@@ -107,8 +101,7 @@ def make_plan(cfg: Mapping[str, Any], backend: str | None = None) -> Plan:
         friction = dict(scenes.FRICTION_SETS[sc["friction"]]) | overrides
     scene, geom = scenes.pullout_column(column_diameter=sc["column_diameter"], fill_height=sc["fill_height"],
                                         bead_diameter=sc["bead_diameter"] / scenes.INTRUDER_DIAMETER,
-                                        friction=friction, youngs_scale=sc["youngs_scale"],
-                                        contact_model=contact_model_of(cfg))
+                                        friction=friction, youngs_scale=sc["youngs_scale"])
     sim = cfg["simulation"]
     dt = sim["dt"]
     if dt == "auto":
@@ -123,7 +116,8 @@ def make_plan(cfg: Mapping[str, Any], backend: str | None = None) -> Plan:
     skin = None if sim["skin"] == "auto" else sim["skin"] * geom.bead_diameter
     options = SimulatorOptions(dt=float(dt), skin=skin, threads=sim["threads"] or None,
                                stability=sim["stability"], max_rayleigh_fraction=sim["max_rayleigh_fraction"],
-                               impact_velocity=impact, chunk_steps=sim["chunk_steps"])
+                               impact_velocity=impact, chunk_steps=sim["chunk_steps"],
+                               tangential_cap=sim["tangential_cap"], limit_damping=sim["limit_damping"])
     r_b = 0.5 * geom.bead_diameter
     n_target = fill["n_beads"] or target_count(geom.column_radius, geom.fill_height, r_b,
                                                0.5 * geom.intruder_diameter, fill["pour_fraction"])

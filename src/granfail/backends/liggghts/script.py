@@ -103,23 +103,6 @@ def change_box(lo: Sequence[float], hi: Sequence[float]) -> list[str]:
                  "z final", num(lo[2], "box zlo"), num(hi[2], "box zhi"), "units box")]
 
 
-def contact_keywords(scene: Scene) -> str:
-    """The ``gran`` model keywords of the scene's contact model (the SPEC law: none).
-
-    Raises
-    ------
-    ConfigError
-        For an option LIGGGHTS 3.8 cannot express (``tangential_cap = "total"``: its
-        ``tangential history`` model caps the spring only).
-    """
-    model = scene.contact_model
-    if model.tangential_cap != "spring":
-        raise ConfigError(f"contact model tangential_cap = {model.tangential_cap!r} is not available on the LIGGGHTS "
-                          "backend (LIGGGHTS 3.8 caps the tangential spring force only: tangential_cap = 'spring'); "
-                          "use the numba backend for it")
-    return "limitForce on" if model.limit_damping else ""
-
-
 def physics(scene: Scene, dt: float, skin: float) -> list[str]:
     """Neighbour search, materials, contact model, walls, gravity and integrator."""
     types = material_types(scene)
@@ -154,12 +137,12 @@ def physics(scene: Scene, dt: float, skin: float) -> list[str]:
              nums(rest, "restitution")),
         line("fix gf_m4 all property/global coefficientFriction peratomtypepair", integer(n, "types", 1),
              nums(fric, "friction")),
-        line("pair_style gran model hertz tangential history", *contact_keywords(scene).split()),
+        line("pair_style gran model hertz tangential history"),
         line("pair_coeff * *"),
         line("timestep", num(dt, "dt")),
     ]
     for wall in scene.walls:
-        out.append(wall_fix(wall, types, scene))
+        out.append(wall_fix(wall, types))
     g = np.array(scene.gravity, dtype=float)
     g_mag = float(np.linalg.norm(g))
     if g_mag > 0.0:
@@ -174,20 +157,19 @@ def physics(scene: Scene, dt: float, skin: float) -> list[str]:
     return out
 
 
-def wall_fix(wall: PlaneWall | CylinderWall, types: dict[str, int], scene: Scene) -> str:
+def wall_fix(wall: PlaneWall | CylinderWall, types: dict[str, int]) -> str:
     """A primitive ``wall/gran`` fix storing each atom's force from the wall (``store_force``)."""
     fix = WALL_FIX_PREFIX + name(wall.name, "wall name")
     wtype = integer(types[name(wall.material, f"wall {wall.name!r} material")], "wall type", 1)
     common = ["fix", fix, "all wall/gran model hertz tangential history primitive type", wtype]
-    model = contact_keywords(scene).split()  # (a wall takes the model's keywords after its own)
     if isinstance(wall, PlaneWall):
         axis = plane_axis(wall)
         offset = wall.point["xyz".index(axis)]
-        return line(*common, f"{axis}plane", num(offset, f"wall {wall.name!r} position"), "store_force yes", *model)
+        return line(*common, f"{axis}plane", num(offset, f"wall {wall.name!r} position"), "store_force yes")
     if isinstance(wall, CylinderWall):
         return line(*common, "zcylinder", num(wall.radius, f"wall {wall.name!r} radius"),
                     num(wall.center[0], f"wall {wall.name!r} centre x"),
-                    num(wall.center[1], f"wall {wall.name!r} centre y"), "store_force yes", *model)
+                    num(wall.center[1], f"wall {wall.name!r} centre y"), "store_force yes")
     raise ConfigError(f"wall {wall!r}: unsupported wall type {type(wall).__name__}")
 
 

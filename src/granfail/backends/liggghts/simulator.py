@@ -83,11 +83,11 @@ class LiggghtsSimulator(Simulator):
         self.config = LiggghtsConfig.from_env() if config is None else config
         if not isinstance(self.config, LiggghtsConfig):
             raise ConfigError(f"config must be a LiggghtsConfig, got {type(self.config).__name__}")
-        script.contact_keywords(scene)  # a contact model LIGGGHTS cannot run fails before any work
+        _refuse_contact_law_options(options)  # before any work
         self.ranks = self.config.ranks or options.threads or 1
-        self._argv = self.config.command(self.ranks)  # so does a missing binary
+        self._argv = self.config.command(self.ranks)  # a missing binary fails here, before any work
         for wall in scene.walls:
-            script.wall_fix(wall, script.material_types(scene), scene)  # so do unsupported walls
+            script.wall_fix(wall, script.material_types(scene))  # unsupported walls fail before starting
         # Materials, pairs, walls and gravity; its bodies are never used (the tables below are).
         self._template = scene
         radii = scene.bodies.radii
@@ -508,6 +508,15 @@ def _last_frame(path: Path, step: int) -> DumpFrame:
 #: A LIGGGHTS restart file opens with the header flag 0 (VERSION), the length of the version
 #: string and the string itself (native-endian 32-bit ints).
 _RESTART_VERSION = b"Version LIGGGHTS"
+
+
+def _refuse_contact_law_options(options: SimulatorOptions) -> None:
+    """The LIGGGHTS backend runs the SPEC law (``hertz tangential history``) only."""
+    for name, default in (("tangential_cap", "spring"), ("limit_damping", False)):
+        value = getattr(options, name)
+        if value != default:
+            raise ConfigError(f"{name} = {value!r} is not available on the LIGGGHTS backend, which runs the SPEC "
+                              f"contact law only ({name} = {default!r}); use the numba backend for it")
 
 
 def _check_restart(blob: Any) -> None:

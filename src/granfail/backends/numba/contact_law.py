@@ -5,7 +5,7 @@ unit normal ``en`` points from j to i, lever arms are ``cr = r - delta/2``, the 
 displacement is incremented by the relative tangential velocity times dt and then projected onto
 the contact plane, the Coulomb test compares the spring force ``kt |xi|`` with ``mu |Fn|``
 (``Fn`` including damping), and a sliding contact has no tangential damping. The options of
-:class:`granfail.scene.ContactModel` change the last two points.
+:class:`granfail.SimulatorOptions` (``tangential_cap``, ``limit_damping``) change the last two points.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ def contact_force(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff
     one square root for both). Returns the normal force magnitude, the tangential force vector on
     body i, the sliding flag and the updated shear history (scalars: no array views in the hot loop).
 
-    ``cap_total`` and ``limit_fn`` are the options of :class:`granfail.scene.ContactModel`
+    ``cap_total`` and ``limit_fn`` are the options of :class:`granfail.SimulatorOptions`
     (``tangential_cap == "total"``, ``limit_damping``); both false is the LIGGGHTS law. They are
     the same for every contact of a call, so the compiler can hoist the tests out of the loops.
     """

@@ -75,8 +75,7 @@ class NumbaSimulator(Simulator):
                 self._defined[p, q] = True
         # Friction history only where some pair has friction (the scene says what it needs).
         self._friction = bool(np.any(self._mu > 0.0))
-        model = scene.contact_model
-        self._model_flags = (model.tangential_cap == "total", model.limit_damping)
+        self._model_flags = (self.options.tangential_cap == "total", self.options.limit_damping)
         self._density = np.array([scene.materials[m].density for m in self._material_names])
 
     def _setup_walls(self) -> None:
@@ -461,5 +460,4 @@ class NumbaSimulator(Simulator):
         bodies = Bodies(self.x.copy(), self.rad.copy(), tuple(self._material_names[m] for m in self.mat),
                         self.v.copy(), self.w.copy(), self.kind.copy(), {inv[k]: k for k in inv})
         return Scene(materials=list(s.materials.values()), pairs=dict(s.pairs), bodies=bodies, walls=s.walls,
-                     gravity=s.gravity, external_forces=list(self._external.values()), name=s.name,
-                     contact_model=s.contact_model)
+                     gravity=s.gravity, external_forces=list(self._external.values()), name=s.name)
