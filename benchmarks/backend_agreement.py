@@ -73,7 +73,8 @@ def report(variants: list[fd.Variant], runs: Path) -> list[dict[str, Any]]:
         if fd._state(runs, v) != "done":
             continue
         r = fd.measure(runs, v)
-        r |= {"backend": v.backend, "zero_history": v.zero_history, "same_pull_with_history": _with_history(v)}
+        r |= {"backend": v.backend, "zero_history": v.zero_history, "same_packing": True,
+              "same_pull_with_history": _with_history(v)}
         ref = fd._run_file(runs, fd.Variant(_with_history(v), "", "", 1.0, 0, 0.0, 0.0))
         if ref.exists():
             from granfail.runfile import RunFile

@@ -103,3 +103,15 @@ def test_numba_packing_pulled_on_liggghts(tmp_path):
     # the same state and the same law on both engines: the pulls differ by round-off growth only
     # (a chaotic packing: the failure force agrees to the spread of perturbed pulls, not bitwise)
     assert summary["F_pf_escape"] == pytest.approx(control["F_pf_escape"], rel=0.25)
+
+
+def test_liggghts_packing_pulled_on_numba(lig_run, tmp_path):
+    """The other way round: LIGGGHTS's relaxed packing handed to Numba (zero history)."""
+    summary, path, _ = lig_run
+    forked = protocol.fork(path, tmp_path / "nb", {}, backend="numba", progress=False)
+    assert forked["backend"] == "numba" and forked["status"] == "escaped"
+    assert forked["n_beads"] == summary["n_beads"] and forked["packing_fraction"] == summary["packing_fraction"]
+    rf = RunFile(tmp_path / "nb" / protocol.RUN_FILE)
+    assert "from a liggghts packing" in rf.events["fork_history"]
+    np.testing.assert_allclose(rf.snapshot(0).positions, RunFile(path).snapshot(0).positions, rtol=0, atol=1e-12)
+    assert forked["F_pf_escape"] == pytest.approx(summary["F_pf_escape"], rel=0.3)
