@@ -54,7 +54,8 @@ FORK_SECTIONS = ("pull", "output")
 #: Single keys outside those sections a fork may change: how the pull is integrated, not what
 #: is pulled (the time step is measured against the packing's own, see docs/protocol.md).
 FORK_KEYS = ("simulation.dt", "simulation.threads", "simulation.chunk_steps", "simulation.stability",
-             "simulation.max_rayleigh_fraction", "simulation.tangential_cap", "simulation.limit_damping")
+             "simulation.max_rayleigh_fraction", "simulation.tangential_cap", "simulation.limit_damping",
+             "simulation.pull_dt")
 #: Shortest wall time between two checkpoints taken for the interval (s).
 MIN_CHECKPOINT_S = 2.0
 #: Test hook: kill the process (SIGKILL) right after this many checkpoints of one process.
@@ -190,7 +191,7 @@ class PulloutRun:
         writer.truncate_to_checkpoint(ckpt)
         p = ckpt["protocol"]
         scene = scene_from_checkpoint(ckpt)
-        sim = Simulator.create(plan.backend, scene, plan.options)
+        sim = Simulator.create(plan.backend, scene, plan.options_for(p["state"]["phase"]))
         sim.restore_state(ckpt["sim_state"])
         rng = np.random.default_rng()
         rng.bit_generator.state = p["rng"]
@@ -264,11 +265,11 @@ class PulloutRun:
         scene_toml = rf.attrs["scene_toml"]
         if zero_history:
             # A fresh simulator from the packing (history zero, clock at 0); the ramp restarts there.
-            sim = Simulator.create(plan.backend, scene.replace(external_forces=[]), plan.options)
+            sim = Simulator.create(plan.backend, scene.replace(external_forces=[]), plan.pull_options)
             new_dt = True
         else:
             sim = cls._restored(plan, scene, dict(ckpt["sim_state"]), rf.backend)
-            new_dt = sim.options.dt != float(ckpt["sim_state"].get("dt", plan.dt))
+            new_dt = sim.options.dt != float(ckpt["sim_state"].get("dt", plan.pull_dt))
         p = ckpt["protocol"]
         state = p["state"]
         ev = state["events"]
@@ -296,15 +297,17 @@ class PulloutRun:
 
     @staticmethod
     def _restored(plan: Plan, scene: Scene, sim_state: dict[str, Any], source_backend: str) -> Simulator:
-        """A simulator in the source's saved state (history included), on ``plan``'s time step."""
-        sim = Simulator.create(plan.backend, scene, plan.options)
-        if float(sim_state.get("dt", plan.dt)) != plan.dt:
+        """A simulator in a saved state (history included), on ``plan``'s time step of the pull."""
+        sim = Simulator.create(plan.backend, scene, plan.pull_options)
+        dt = plan.pull_dt
+        if float(sim_state.get("dt", dt)) != dt:
             if sim_state.get("backend") != "numba":
-                raise ConfigError(f"simulation.dt = {plan.dt!r}: a fork with another time step is supported on "
-                                  f"the numba backend only (this run: {source_backend!r})")
+                raise ConfigError(f"a pull with time step {dt!r} (simulation.dt / pull_dt) from a state taken with "
+                                  f"{sim_state.get('dt')!r}: supported on the numba backend only "
+                                  f"(this run: {source_backend!r})")
             # Same instant on the new step's clock (to within half a step); the ramp restarts there.
-            sim_state["step"] = int(round(int(sim_state["step"]) * float(sim_state["dt"]) / plan.dt))
-            sim_state["dt"] = plan.dt
+            sim_state["step"] = int(round(int(sim_state["step"]) * float(sim_state["dt"]) / dt))
+            sim_state["dt"] = dt
         sim.restore_state(sim_state)
         return sim
 
@@ -429,7 +432,17 @@ class PulloutRun:
         st["events"]["packing"] = pack.to_dict()
         st["events"]["stress_state"] = stress_state(snap, external_load=self.plan.hold_force)
         st["events"]["F0_N"] = scales.force
+        steps_before = snap.step
+        if self.plan.pull_dt != self.plan.dt:
+            # The pull's own step (simulation.pull_dt): the same state on the new step's clock,
+            # as a fork with that step would start it; steps_before keeps the count of steps
+            # taken so far, which the new clock does not.
+            self.sim = self._restored(self.plan, self.sim.current_scene(), dict(self.sim.save_state()),
+                                      self.plan.backend)
+            snap = self.sim.snapshot(contacts=True)
         st["events"]["pull_start"] = {"time": snap.time, "step": snap.step, "z0": float(snap.positions[ii, 2])}
+        if steps_before != snap.step:
+            st["events"]["pull_start"]["steps_before"] = steps_before
         self._snaps.append((snap, {"phase": "relaxed", "F_p": 0.0}))
         self._next_phase("pull")
         self._start_pull(snap)
@@ -452,7 +465,7 @@ class PulloutRun:
 
     def _pull_block(self) -> None:
         plan, st = self.plan, self.state
-        self.sim.step(plan.sample_block)
+        self.sim.step(plan.pull_sample_block)
         snap = self.sim.snapshot(contacts=True)
         fp = self.pull_force(snap.time)
         ii = snap.index_of("intruder")
@@ -491,9 +504,9 @@ class PulloutRun:
             self._close_bar()
             self._open_bar("pull")
         if self.detector.escape is None:
-            self._bar_update(fp / f0, plan.sample_block, rise_Di=rise_di)
+            self._bar_update(fp / f0, plan.pull_sample_block, rise_Di=rise_di)
         else:
-            self._bar_update(rise_di, plan.sample_block)
+            self._bar_update(rise_di, plan.pull_sample_block)
         bottom = z - 0.5 * plan.geometry.intruder_diameter
         out = bottom > ev["packing"]["bed_height"] + self._pc("out_height") * plan.geometry.intruder_diameter
         out_rise = self._pc("out_rise") * plan.geometry.intruder_diameter
@@ -685,12 +698,15 @@ class PulloutRun:
             "relax_status": ev.get("relax", {}).get("status"),
             "stress_state_N": ev.get("stress_state"),
             "status": ev.get("end", {}).get("status"),
-            "steps": int(self.sim.step_count),
+            # steps taken (a pull with its own step counts on another clock from its start)
+            "steps": int(self.sim.step_count - ev.get("pull_start", {}).get("step", 0)
+                         + ev.get("pull_start", {}).get("steps_before", ev.get("pull_start", {}).get("step", 0))),
             "simulated_time_s": float(self.sim.time),
             "wall_s": self.wall_seconds(),
             "backend": self.plan.backend,
             "seed": self.plan.config["seed"],
             "dt": self.plan.dt,
+            "pull_dt": self.plan.pull_dt,
             "pull_rate_N_per_s": self._pc("rate"),
             "time_unit_s": self.plan.time_unit,
             "stability": self.plan.extra,

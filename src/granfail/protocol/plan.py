@@ -39,10 +39,27 @@ class Plan:
     sample_block: int
     impact_velocity: float
     extra: dict[str, Any] = field(default_factory=dict)
+    #: Options and sampling of the pull phase (``simulation.pull_dt``; the same as above if unset).
+    pull_options: SimulatorOptions | None = None
+    pull_sample_block: int = 0
+
+    def __post_init__(self) -> None:
+        if self.pull_options is None:
+            self.pull_options = self.options
+            self.pull_sample_block = self.sample_block
 
     @property
     def dt(self) -> float:
         return self.options.dt
+
+    @property
+    def pull_dt(self) -> float:
+        """Time step of the pull phase."""
+        return self.pull_options.dt
+
+    def options_for(self, phase: str) -> SimulatorOptions:
+        """The simulator options of a phase (the pull and what follows it may use ``pull_dt``)."""
+        return self.pull_options if phase in ("pull", "done") else self.options
 
     @property
     def g(self) -> float:
@@ -88,6 +105,33 @@ def _check_blocks(cfg: Mapping[str, Any], dt: float, tu: float) -> None:
         raise ConfigError(f"pull.rate = {pull['rate']!r} N/s would take up to {steps:.2g} steps (dt = {dt:.3g} s) to "
                           f"reach pull.max_force = {pull['max_force']!r} F_0; at most {MAX_PLANNED_STEPS:.0e} steps: "
                           "raise pull.rate or lower pull.max_force")
+
+
+def _pull_options(cfg: Mapping[str, Any], backend: str, probe: Scene, options: SimulatorOptions,
+                  tu: float) -> tuple[SimulatorOptions, int]:
+    """Options and sample block of the pull phase (``simulation.pull_dt``).
+
+    The Rayleigh criterion is the run's. The contact-time criterion is not applied: it sizes the
+    step for the pour's impacts (2-3 m/s), and the pull has none; its contacts load and unload
+    over many contact durations. Measured on the reference column at full stiffness
+    (``benchmarks/fidelity.py``, group "dt"): pulls at 1e-6 and 2e-6 s (0.14 and 0.28 of the
+    Rayleigh step) move F_pf within the spread that any perturbation of a pull gives.
+    """
+    pull_dt = cfg["simulation"]["pull_dt"]
+    sample_interval = cfg["output"]["sample_interval"] * tu
+    if pull_dt is None or float(pull_dt) == options.dt:
+        return options, max(1, int(round(sample_interval / options.dt)))
+    pull_dt = float(pull_dt)
+    if backend != "numba":
+        raise ConfigError(f"simulation.pull_dt = {pull_dt!r}: a pull with its own time step is supported on the numba "
+                          f"backend only (this run: {backend!r}); leave it unset")
+    pull = options.replace(dt=pull_dt, min_steps_per_contact=0.0)
+    problems = stability_report(probe, pull).problems(pull)
+    if problems and pull.stability == "error":
+        raise StabilityError("simulation.pull_dt above the stable limit of the pull: " + "; ".join(problems) +
+                             " (lower simulation.pull_dt, or set simulation.stability = 'warn')")
+    _check_blocks(cfg, pull_dt, tu)
+    return pull, max(1, int(round(sample_interval / pull_dt)))
 
 
 def make_plan(cfg: Mapping[str, Any], backend: str | None = None) -> Plan:
@@ -137,9 +181,11 @@ def make_plan(cfg: Mapping[str, Any], backend: str | None = None) -> Plan:
     _check_blocks(cfg, float(dt), tu)
     fill_block = max(1, int(round(fill["batch_interval"] / dt)))
     sample_block = max(1, int(round(cfg["output"]["sample_interval"] * tu / dt)))
+    pull_options, pull_sample_block = _pull_options(cfg, backend, probe, options, tu)
     bead_mass = scenes.BEAD_DENSITY * math.pi / 6.0 * geom.bead_diameter ** 3
     return Plan(config=cfg, backend=backend, scene=scene, geometry=geom, options=options, n_target=int(n_target),
                 bead_mass=bead_mass, intruder_mass=scene.body_mass("intruder"), time_unit=tu,
                 fill_block=fill_block, sample_block=sample_block, impact_velocity=impact,
+                pull_options=pull_options, pull_sample_block=pull_sample_block,
                 extra={"rayleigh_time_step": report.rayleigh_time_step, "rayleigh_fraction": report.rayleigh_fraction,
                        "hertz_contact_time": report.hertz_contact_time, "steps_per_contact": report.steps_per_contact})
