@@ -106,13 +106,17 @@ def _fmt(x: float) -> str:
     return f"{x:g}".replace("e-0", "e-").replace("+", "")
 
 
-def pack(prep: str, youngs: float, seed: int, dt: float | None = None, group: str = "packing") -> Variant:
-    """A full run at ``PACK_RATE`` (its time step: ``dt`` or the Rayleigh-scaled default)."""
+def pack(prep: str, youngs: float, seed: int, dt: float | None = None, group: str = "packing",
+         pull_dt: float | None = None) -> Variant:
+    """A full run at ``PACK_RATE`` (its time step: ``dt`` or the Rayleigh-scaled default; the
+    pull's: ``pull_dt``, default the same)."""
     dt = dt if dt is not None else FULL_DT / math.sqrt(youngs)
-    name = f"pack_{prep}_Y{_fmt(youngs)}_dt{_fmt(dt)}_s{seed}"
+    name = f"pack_{prep}_Y{_fmt(youngs)}_dt{_fmt(dt)}" + (f"_pdt{_fmt(pull_dt)}" if pull_dt else "") + f"_s{seed}"
     over = {**PREPS[prep], **COMMON, "scene.youngs_scale": youngs, "simulation.dt": dt, "pull.rate": PACK_RATE,
             "seed": seed}
-    return Variant(name, group, prep, youngs, seed, dt, PACK_RATE, None, over)
+    if pull_dt:
+        over["simulation.pull_dt"] = pull_dt
+    return Variant(name, group, prep, youngs, seed, pull_dt or dt, PACK_RATE, None, over)
 
 
 #: Contact-law options a fork can switch on (issue 13), by the tag its name gets.
@@ -166,6 +170,9 @@ def plan() -> list[Variant]:
     # 4b. The contact-law options (issue 13) on the same two packings, against the same pull
     #     with the SPEC law (group "dt" above): does the model artefact matter for F_pf?
     out += [fork(ref[s], PACK_RATE, 2e-6, "contact_law", law="capT_limD") for s in (0, 1)]
+    # 4c. The study-preset candidate: full stiffness, the pour at 1e-6 s, the pull at 2e-6 s
+    #     (simulation.pull_dt), 40 N/s: about 0.95e6 steps, 11 min on one quiet core.
+    out += [pack(REFERENCE_PREP, 1.0, s, dt=1e-6, pull_dt=2e-6, group="study_candidate") for s in range(5)]
     # 5. Candidates for the presets, the seed spread, the rate and the preparation alone.
     out += [y10[1], fork(ref[1], 1.0, 2e-6, "reference"), fork(ref[1], 10.0, None, "dt")]
     for s in (0, 1):
@@ -331,6 +338,7 @@ def measure(runs: Path, v: Variant) -> dict[str, Any]:
     rec: dict[str, Any] = {
         "variant": v.name, "group": v.group, "prep": v.prep, "youngs_scale": v.youngs_scale, "dt": v.dt,
         "pull_rate": v.pull_rate, "seed": v.seed, "fork_of": v.source, "full_fidelity": v.full_fidelity,
+        "run_dt": rf.config["simulation"]["dt"], "pull_dt": s.get("pull_dt", s.get("dt")),
         "F_pf_first_motion": s["F_pf_first_motion"], "F_pf_escape": s["F_pf_escape"],
         "F_pf_first_motion_N": s["F_pf_first_motion_N"], "F_pf_escape_N": esc_n, "F0_N": f0,
         "status": s["status"], "packing_fraction": s["packing_fraction"], "n_beads": s["n_beads"],
@@ -356,7 +364,7 @@ def measure(runs: Path, v: Variant) -> dict[str, Any]:
             rec["TP0_at_F"] = ph.diagrams(net, maxdim=0)[0].total_persistence()
             rec["TP0_force_F0"] = i["F_p"] / f0
     # Cost: a fork pays for its pull only; a packing for fill, relaxation and its 40 N/s pull.
-    pull_steps = s["steps"] - ev["pull_start"]["step"]
+    pull_steps = s["steps"] - ev["pull_start"].get("steps_before", ev["pull_start"]["step"])
     rec |= {"steps": int(pull_steps if v.source else s["steps"]), "pull_steps": int(pull_steps),
             "wall_s": float(s["wall_s"]), "cpu": cpu_model(), "threads": 1, "backend": s["backend"]}
     if rec["steps"] > 0 and s["simulated_time_s"] > 0:
