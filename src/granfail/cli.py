@@ -46,7 +46,7 @@ def _parser() -> argparse.ArgumentParser:
                                      "time-step settings (the fill is not repeated)")
     fk.add_argument("run_file", help="a run file that reached the pull")
     fk.add_argument("-s", "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                    help="a pull.*, output.*, simulation.dt/threads/chunk_steps/stability or "
+                    help="a pull.*, output.*, simulation.dt/pull_dt/threads/chunk_steps/stability or "
                          "scene.tangential_cap/limit_damping key, e.g. --set pull.rate=5 (repeatable)")
     fk.add_argument("--out", required=True, help="output folder of the new run")
     fk.add_argument("--backend", default=None,
