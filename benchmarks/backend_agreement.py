@@ -75,7 +75,7 @@ def report(variants: list[fd.Variant], runs: Path) -> list[dict[str, Any]]:
         r = fd.measure(runs, v)
         r |= {"backend": v.backend, "zero_history": v.zero_history, "same_packing": True,
               "same_pull_with_history": _with_history(v)}
-        ref = fd._run_file(runs, fd.Variant(_with_history(v), "", "", 1.0, 0, 0.0, 0.0))
+        ref = fd._run_file(runs, _with_history(v))
         if ref.exists():
             from granfail.runfile import RunFile
 

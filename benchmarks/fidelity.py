@@ -201,8 +201,9 @@ def plan() -> list[Variant]:
 PACKINGS = HERE / "data" / "fidelity"
 
 
-def _run_file(runs: Path, v: Variant) -> Path:
-    return runs / v.name / "run.h5"
+def _run_file(runs: Path, v: Variant | str) -> Path:
+    """The run file of a variant (or of the variant of that name)."""
+    return runs / (v if isinstance(v, str) else v.name) / "run.h5"
 
 
 def export_packing(run_file: Path, out: Path) -> Path:
@@ -246,7 +247,7 @@ def import_packings(runs: Path, variants: list[Variant]) -> list[str]:
     return done
 
 
-def _state(runs: Path, v: Variant) -> str:
+def _state(runs: Path, v: Variant | str) -> str:
     """'done', 'partial' (resumable), 'pulling' (has its packing, unfinished) or 'missing'."""
     from granfail.runfile import RunFile
 
@@ -276,7 +277,7 @@ def _command(runs: Path, v: Variant, state: str) -> list[str]:
 
 def _ready(runs: Path, v: Variant) -> bool:
     """A fork can start once its source has its packing (the pull_start checkpoint)."""
-    return v.source is None or _state(runs, Variant(v.source, "", "", 1.0, 0, 0.0, 0.0)) in ("done", "pulling")
+    return v.source is None or _state(runs, v.source) in ("done", "pulling")
 
 
 def execute(variants: list[Variant], runs: Path, jobs: int, on_done) -> None:

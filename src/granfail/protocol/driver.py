@@ -262,25 +262,24 @@ class PulloutRun:
         source = rf.path
         ckpt = RunFileWriter(source).read_checkpoint(PULL_START)
         scene = scene_from_checkpoint(ckpt)
-        scene_toml = rf.attrs["scene_toml"]
         if zero_history:
             # A fresh simulator from the packing (history zero, clock at 0); the ramp restarts there.
             sim = Simulator.create(plan.backend, scene.replace(external_forces=[]), plan.pull_options)
-            new_dt = True
+            new_clock = True
         else:
             sim = cls._restored(plan, scene, dict(ckpt["sim_state"]), rf.backend)
-            new_dt = sim.options.dt != float(ckpt["sim_state"].get("dt", plan.pull_dt))
+            new_clock = sim.options.dt != float(ckpt["sim_state"].get("dt", plan.pull_dt))
         p = ckpt["protocol"]
         state = p["state"]
         ev = state["events"]
         ev["forked_from"] = str(source)
         if zero_history:
             ev["fork_history"] = f"zeroed (pulled on {plan.backend} from a {rf.backend} packing)"
-        if new_dt:
+        if new_clock:  # another step, or a fresh simulator: the pull starts on its clock
             ev["pull_start"] |= {"time": sim.time, "step": sim.step_count}
             state["phase_start"], state["time"], state["step"] = sim.time, sim.time, sim.step_count
         writer = RunFileWriter(Path(out_dir) / RUN_FILE, cfg["output"]["compression"])
-        writer.create(backend=plan.backend, config_toml=_config.to_toml(cfg), scene_toml=scene_toml,
+        writer.create(backend=plan.backend, config_toml=_config.to_toml(cfg), scene_toml=rf.attrs["scene_toml"],
                       options=plan.options.to_dict(), geometry=plan.geometry_dict(), fields=FIELDS)
         (Path(out_dir) / SUMMARY_FILE).unlink(missing_ok=True)
         rng = np.random.default_rng()
@@ -291,7 +290,7 @@ class PulloutRun:
         run._snaps.append((snap, {"phase": "relaxed", "F_p": 0.0}))
         # The restored state carries the source's ramp; setting the same ramp again would change
         # its rounding, so it is replaced only when the rate differs.
-        run._start_pull(snap, apply_force=new_dt or cfg["pull"]["rate"] != rf.config["pull"]["rate"])
+        run._start_pull(snap, apply_force=new_clock or cfg["pull"]["rate"] != rf.config["pull"]["rate"])
         run.checkpoint()
         return run
 

@@ -38,15 +38,10 @@ class Plan:
     fill_block: int
     sample_block: int
     impact_velocity: float
-    extra: dict[str, Any] = field(default_factory=dict)
     #: Options and sampling of the pull phase (``simulation.pull_dt``; the same as above if unset).
-    pull_options: SimulatorOptions | None = None
-    pull_sample_block: int = 0
-
-    def __post_init__(self) -> None:
-        if self.pull_options is None:
-            self.pull_options = self.options
-            self.pull_sample_block = self.sample_block
+    pull_options: SimulatorOptions
+    pull_sample_block: int
+    extra: dict[str, Any] = field(default_factory=dict)
 
     @property
     def dt(self) -> float:
@@ -108,8 +103,8 @@ def _check_blocks(cfg: Mapping[str, Any], dt: float, tu: float) -> None:
 
 
 def _pull_options(cfg: Mapping[str, Any], backend: str, probe: Scene, options: SimulatorOptions,
-                  tu: float) -> tuple[SimulatorOptions, int]:
-    """Options and sample block of the pull phase (``simulation.pull_dt``).
+                  tu: float) -> SimulatorOptions:
+    """Options of the pull phase (``simulation.pull_dt``; ``options`` when it is unset).
 
     The Rayleigh criterion is the run's. The contact-time criterion is not applied: it sizes the
     step for the pour's impacts (2-3 m/s), and the pull has none; its contacts load and unload
@@ -118,9 +113,8 @@ def _pull_options(cfg: Mapping[str, Any], backend: str, probe: Scene, options: S
     Rayleigh step) move F_pf within the spread that any perturbation of a pull gives.
     """
     pull_dt = cfg["simulation"]["pull_dt"]
-    sample_interval = cfg["output"]["sample_interval"] * tu
     if pull_dt is None or float(pull_dt) == options.dt:
-        return options, max(1, int(round(sample_interval / options.dt)))
+        return options
     pull_dt = float(pull_dt)
     if backend != "numba":
         raise ConfigError(f"simulation.pull_dt = {pull_dt!r}: a pull with its own time step is supported on the numba "
@@ -131,7 +125,7 @@ def _pull_options(cfg: Mapping[str, Any], backend: str, probe: Scene, options: S
         raise StabilityError("simulation.pull_dt above the stable limit of the pull: " + "; ".join(problems) +
                              " (lower simulation.pull_dt, or set simulation.stability = 'warn')")
     _check_blocks(cfg, pull_dt, tu)
-    return pull, max(1, int(round(sample_interval / pull_dt)))
+    return pull
 
 
 def make_plan(cfg: Mapping[str, Any], backend: str | None = None) -> Plan:
@@ -180,8 +174,9 @@ def make_plan(cfg: Mapping[str, Any], backend: str | None = None) -> Plan:
     tu = time_unit(geom.intruder_diameter, g)
     _check_blocks(cfg, float(dt), tu)
     fill_block = max(1, int(round(fill["batch_interval"] / dt)))
-    sample_block = max(1, int(round(cfg["output"]["sample_interval"] * tu / dt)))
-    pull_options, pull_sample_block = _pull_options(cfg, backend, probe, options, tu)
+    pull_options = _pull_options(cfg, backend, probe, options, tu)
+    sample_block, pull_sample_block = (max(1, int(round(cfg["output"]["sample_interval"] * tu / step)))
+                                       for step in (float(dt), pull_options.dt))
     bead_mass = scenes.BEAD_DENSITY * math.pi / 6.0 * geom.bead_diameter ** 3
     return Plan(config=cfg, backend=backend, scene=scene, geometry=geom, options=options, n_target=int(n_target),
                 bead_mass=bead_mass, intruder_mass=scene.body_mass("intruder"), time_unit=tu,

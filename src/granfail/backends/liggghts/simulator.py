@@ -512,8 +512,11 @@ _RESTART_VERSION = b"Version LIGGGHTS"
 
 def _refuse_contact_law_options(options: SimulatorOptions) -> None:
     """The LIGGGHTS backend runs the SPEC law (``hertz tangential history``) only."""
-    for name, default in (("tangential_cap", "spring"), ("limit_damping", False)):
-        value = getattr(options, name)
+    if options.spec_contact_law:
+        return
+    spec = SimulatorOptions()
+    for name in ("tangential_cap", "limit_damping"):
+        value, default = getattr(options, name), getattr(spec, name)
         if value != default:
             raise ConfigError(f"{name} = {value!r} is not available on the LIGGGHTS backend, which runs the SPEC "
                               f"contact law only ({name} = {default!r}); use the numba backend for it")
