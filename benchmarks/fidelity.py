@@ -243,8 +243,15 @@ def import_packings(runs: Path, variants: list[Variant]) -> list[str]:
         if v.source is None and src.exists() and not _run_file(runs, v).exists():
             _run_file(runs, v).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy(src, _run_file(runs, v))
+            _imported_marker(runs, v).write_text(f"copied from {src}; measured where it ran\n")
             done.append(v.name)
     return done
+
+
+def _imported_marker(runs: Path, v: Variant) -> Path:
+    """Marks a run copied in from :data:`PACKINGS`: its record (cpu, wall time) is the one of the
+    machine it ran on, kept from ``fidelity.json``, not measured again here."""
+    return _run_file(runs, v).parent / "IMPORTED"
 
 
 def _state(runs: Path, v: Variant | str) -> str:
@@ -381,7 +388,9 @@ def report(variants: list[Variant], runs: Path, out: Path = RESULTS) -> list[dic
         old = {r["variant"]: r for r in json.loads(path.read_text())}
     records = []
     for v in variants:
-        if _state(runs, v) == "done":
+        if v.name in old and _imported_marker(runs, v).exists():
+            records.append(old[v.name])
+        elif _state(runs, v) == "done":
             try:
                 records.append(measure(runs, v))
             except Exception as exc:  # report what can be measured; name what cannot
