@@ -93,7 +93,9 @@ def time_configs(scene, steps: int, warmup: int, rounds: int, have_liggghts: boo
             for backend, threads in configs:
                 sim = alive.get((backend, threads))
                 if sim is None:
-                    sim = Simulator.create(backend, scene, dt=columns.DT_REFERENCE, threads=threads)
+                    # the asked count, always (the fallback to one thread is timed in busy_threads.py)
+                    sim = Simulator.create(backend, scene, dt=columns.DT_REFERENCE, threads=threads,
+                                           **({"thread_fallback": False} if backend == "numba" else {}))
                     sim.step(warmup)
                     info[(backend, threads)] = {"n_particles": int(sim.n_bodies),
                                                 "contacts": len(sim.snapshot().contacts)}

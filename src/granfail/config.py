@@ -243,9 +243,6 @@ _REDUCED_COST: dict[str, Any] = {
     # Moduli / 1000 over-compressed the contacts at the reference column's failure force
     # (overlaps of a quarter radius, a blow-up); / 333 keeps them below about 0.15 r.
     "scene": {"youngs_scale": 3e-3},
-    # One thread: runs may share a 2-core machine (study runs go side by side), and parallel
-    # start-up costs more than it gains there (BENCHMARKS.md).
-    "simulation": {"threads": 1},
     "fill": {"mass_flow_rate": 1.0},
     "relax": {"ke_threshold": 1e-5, "max_time": 1.0, "rattler_wait": 0.02},
     "pull": {"rate": 40.0, "out_rise": 0.5},

@@ -63,6 +63,11 @@ class SimulatorOptions:
         If true, the damped normal force never turns attractive (``F_n = max(F_n, 0)``, as
         LAMMPS's granular ``limit_damping``); a separating contact then has no friction either.
         Numba only.
+    thread_fallback : bool
+        Numba with more than one thread: time the chunks of steps and run them on one thread
+        while that is faster (a busy machine, where spinning threads wait for each other),
+        probing the asked count now and then. Results do not depend on it (they are the same
+        for any thread count). Turn it off to time a fixed thread count.
     """
 
     dt: float = 5e-7
@@ -76,6 +81,7 @@ class SimulatorOptions:
     chunk_steps: int = 1000
     tangential_cap: str = "spring"
     limit_damping: bool = False
+    thread_fallback: bool = True
 
     def __post_init__(self) -> None:
         check_real(self.dt, "dt", low=0.0, low_open=True)
@@ -99,6 +105,9 @@ class SimulatorOptions:
         if not isinstance(self.limit_damping, (bool, np.bool_)):
             raise ConfigError(f"limit_damping = {self.limit_damping!r} must be True or False")
         object.__setattr__(self, "limit_damping", bool(self.limit_damping))
+        if not isinstance(self.thread_fallback, (bool, np.bool_)):
+            raise ConfigError(f"thread_fallback = {self.thread_fallback!r} must be True or False")
+        object.__setattr__(self, "thread_fallback", bool(self.thread_fallback))
 
     @property
     def spec_contact_law(self) -> bool:

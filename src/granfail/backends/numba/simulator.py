@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from typing import Any, Mapping
 
 import numba
@@ -15,6 +16,7 @@ from ...scene import Bodies, CylinderWall, ExternalForce, PlaneWall, Scene
 from ...simulator import Simulator, SimulatorOptions, body_indices
 from ...snapshot import ContactSet, Snapshot
 from . import codes, neighbours, step, stores, wall_lanes
+from .thread_governor import ThreadGovernor
 
 _ERROR_NAMES = {codes.ERR_NONFINITE: "force (non-finite)", codes.ERR_OVERLAP: "overlap",
                 codes.ERR_COINCIDENT: "coincident centres", codes.ERR_THROUGH_WALL: "position (through a wall)"}
@@ -219,6 +221,21 @@ class NumbaSimulator(Simulator):
     def _set_threads(self) -> None:
         numba.set_num_threads(self.threads)
 
+    def _governor(self) -> ThreadGovernor | None:
+        """The fallback to one thread on a busy machine (see :mod:`.thread_governor`), kept for
+        the simulator's life; ``None`` for one thread or with ``options.thread_fallback`` off."""
+        if self.threads < 2 or not self.options.thread_fallback:
+            return None
+        if getattr(self, "_thread_governor", None) is None or self._thread_governor.asked != self.threads:
+            self._thread_governor = ThreadGovernor(self.threads)
+        return self._thread_governor
+
+    @property
+    def threads_in_use(self) -> int:
+        """The thread count the last chunk ran with (``threads``, or one after a fallback)."""
+        g = getattr(self, "_thread_governor", None)
+        return self.threads if g is None else g.current
+
     @property
     def threads(self) -> int:
         """Worker threads in use: ``options.threads``, or by default one thread for small scenes
@@ -252,9 +269,14 @@ class NumbaSimulator(Simulator):
         remaining = int(n)
         half_sq = (0.5 * self._skin) ** 2
         just_rebuilt = False
+        governor = self._governor()
         while remaining > 0:
             chunk = min(remaining, self.options.chunk_steps)
+            if governor is not None:
+                threads, chunk = governor.plan(chunk)
+                numba.set_num_threads(threads)
             before = self.save_state()
+            started = time.perf_counter()
             taken, status = step.run_chunk(
                 chunk, self._step, self.options.dt, half_sq,
                 self.x, self.v, self.w, self.f, self.tq, self.x_ref, self.mass, self.inv_mass, self.inv_inertia,
@@ -262,6 +284,8 @@ class NumbaSimulator(Simulator):
                 self.pi, self.pj, self.pstore, self.pfn, self.pft, self.pslide, self.pg, *self._chunks,
                 self.wstore, self.wall_off, self.wall_list, self.wall_body, self.wfn, self.wft, self.wslide,
                 self._friction, *self._model_flags, self.options.max_overlap_fraction, self.err, self.errval)
+            if governor is not None:
+                governor.record(threads, int(taken), time.perf_counter() - started)
             self._pull_history()
             self._step += int(taken)
             remaining -= int(taken)
