@@ -55,6 +55,14 @@ DEFAULT_RUNS = Path(os.environ.get("GRANFAIL_FIDELITY_RUNS", HERE.parent.parent 
 
 #: The full-fidelity settings of SPEC section 1/3 (with the preparation of ``REFERENCE_PREP``).
 FULL_DT, FULL_RATE = 5e-7, 1.0
+#: Larger pull steps shown, at a faster pull, to give the 5e-7 s result (the issue allows the
+#: 1 N/s reference at such a step, said in the record): a full-fidelity packing (poured at 5e-7 s)
+#: pulled at 1 N/s with one of these steps is a full-fidelity record, with this as its basis.
+VALIDATED_PULL_DTS = {
+    2e-6: ("pulled at 2e-6 s, not 5e-7 s: on the same two packings at 40 N/s a 2e-6 s pull escaped "
+           "-3.1 % / +0.8 % from the 5e-7 s pull, first motion -1.6 % / -6.7 %, against -1.6 % / +1.9 % "
+           "and +0.6 % / +6.2 % for a step 1e-4 longer (the chaos floor; group 'dt' and 'chaos')"),
+}
 
 #: Preparations (fill and relaxation) as config overrides of the reference preset.
 PREPS: dict[str, dict[str, Any]] = {
@@ -66,6 +74,11 @@ PREPS: dict[str, dict[str, Any]] = {
              "relax.rattler_wait": 0.02, "fill.hold_intruder": 1.0},
     # The reference preset's own slower pour and stricter rest (0.5 kg/s, 1e-6 m_b g d, 3 s).
     "slowfill": {},
+    # "hold" without the trim: pour the number of beads that settles to about H (2,465-2,480 in
+    # the held full-stiffness packings), so no overburden is taken away at once.
+    "holdnotrim": {"fill.mass_flow_rate": 1.0, "relax.ke_threshold": 1e-5, "relax.max_time": 1.0,
+                   "relax.rattler_wait": 0.02, "fill.hold_intruder": 1.0, "relax.trim": False,
+                   "fill.n_beads": 2475},
 }
 REFERENCE_PREP = "hold"
 #: Every packing run pulls at this rate (cheap); slower pulls are forks of its packing.
@@ -95,11 +108,21 @@ class Variant:
     #: Pull on this backend (forks; the packing is always Numba's) and with zeroed history.
     backend: str = "numba"
     zero_history: bool = False
+    #: The time step of the fill and relaxation (of the source packing, for a fork).
+    pour_dt: float | None = None
 
     @property
     def full_fidelity(self) -> bool:
-        return (self.youngs_scale == 1.0 and self.dt == FULL_DT and self.pull_rate == FULL_RATE
-                and self.prep == REFERENCE_PREP)
+        """Table 1 moduli, the reference fill poured at 5e-7 s, pulled at 1 N/s at 5e-7 s or at a
+        step of :data:`VALIDATED_PULL_DTS`."""
+        return (self.youngs_scale == 1.0 and self.pull_rate == FULL_RATE and self.prep == REFERENCE_PREP
+                and self.pour_dt == FULL_DT and (self.dt == FULL_DT or self.dt in VALIDATED_PULL_DTS))
+
+    @property
+    def full_fidelity_basis(self) -> str | None:
+        if not self.full_fidelity:
+            return None
+        return "Table 1, 5e-7 s, 1 N/s" if self.dt == FULL_DT else VALIDATED_PULL_DTS[self.dt]
 
 
 def _fmt(x: float) -> str:
@@ -116,7 +139,7 @@ def pack(prep: str, youngs: float, seed: int, dt: float | None = None, group: st
             "seed": seed}
     if pull_dt:
         over["simulation.pull_dt"] = pull_dt
-    return Variant(name, group, prep, youngs, seed, pull_dt or dt, PACK_RATE, None, over)
+    return Variant(name, group, prep, youngs, seed, pull_dt or dt, PACK_RATE, None, over, pour_dt=dt)
 
 
 #: Contact-law options a fork can switch on (issue 13), by the tag its name gets.
@@ -138,7 +161,8 @@ def fork(source: Variant, rate: float, dt: float | None = None, group: str = "fo
         over["simulation.dt"] = dt
         if dt > source.dt:
             over["simulation.stability"] = "warn"
-    return Variant(name, group, source.prep, source.youngs_scale, source.seed, dt, rate, source.name, over)
+    return Variant(name, group, source.prep, source.youngs_scale, source.seed, dt, rate, source.name, over,
+                   pour_dt=source.pour_dt)
 
 
 def plan() -> list[Variant]:
@@ -173,6 +197,12 @@ def plan() -> list[Variant]:
     # 4c. The study-preset candidate: full stiffness, the pour at 1e-6 s, the pull at 2e-6 s
     #     (simulation.pull_dt), 40 N/s: about 0.95e6 steps, 11 min on one quiet core.
     out += [pack(REFERENCE_PREP, 1.0, s, dt=1e-6, pull_dt=2e-6, group="study_candidate") for s in range(5)]
+    # 4d. The rate alone at 5 N/s on the reference packings (with 1, 10, 40 N/s: the rate curve).
+    out += [fork(ref[s], 5.0, 2e-6, "rate") for s in (0, 1)]
+    # 4e. The preparation at the study's settings: the trim against pouring the beads that settle
+    #     to H (five fills each), then more fills of the study candidate for its mean.
+    out += [pack("holdnotrim", 1.0, s, dt=1e-6, pull_dt=2e-6, group="prep_trim") for s in range(5)]
+    out += [pack(REFERENCE_PREP, 1.0, s, dt=1e-6, pull_dt=2e-6, group="study_candidate") for s in range(5, 10)]
     # 5. Candidates for the presets, the seed spread, the rate and the preparation alone.
     out += [y10[1], fork(ref[1], 1.0, 2e-6, "reference"), fork(ref[1], 10.0, None, "dt")]
     for s in (0, 1):
@@ -346,6 +376,7 @@ def measure(runs: Path, v: Variant) -> dict[str, Any]:
     rec: dict[str, Any] = {
         "variant": v.name, "group": v.group, "prep": v.prep, "youngs_scale": v.youngs_scale, "dt": v.dt,
         "pull_rate": v.pull_rate, "seed": v.seed, "fork_of": v.source, "full_fidelity": v.full_fidelity,
+        "full_fidelity_basis": v.full_fidelity_basis, "pour_dt": v.pour_dt,
         "run_dt": rf.config["simulation"]["dt"], "pull_dt": s.get("pull_dt", s.get("dt")),
         "F_pf_first_motion": s["F_pf_first_motion"], "F_pf_escape": s["F_pf_escape"],
         "F_pf_first_motion_N": s["F_pf_first_motion_N"], "F_pf_escape_N": esc_n, "F0_N": f0,
@@ -422,18 +453,13 @@ def _into_benchmarks_md(text: str) -> None:
 
 
 def _reference(records: list[dict[str, Any]]) -> tuple[dict[int, dict], str]:
-    """The reference record per seed: full fidelity if finished, else the closest finished stand-in."""
-    basis = "full_fidelity"
-    ref = {r["seed"]: r for r in records if r["full_fidelity"]}
-    if not ref:
-        # Stand-in until the 5e-7 s pulls finish: the reference packing at 1 N/s with the
-        # smallest time step that has finished (its time step's effect is measured in group 'dt').
-        cands = [r for r in records if r["prep"] == REFERENCE_PREP and r["youngs_scale"] == 1.0
-                 and r["pull_rate"] == FULL_RATE and r["fork_of"] and r["fork_of"].endswith(f"_s{r['seed']}")
-                 and "_dt5e-7_" in r["fork_of"]]
-        for r in sorted(cands, key=lambda r: -r["dt"]):
-            ref[r["seed"]] = r
-        basis = "1 N/s at dt " + ", ".join(sorted({_fmt(r["dt"]) for r in ref.values()})) if ref else "none"
+    """The full-fidelity record per seed (the 5e-7 s pull where it has finished, else the
+    validated larger step of :data:`VALIDATED_PULL_DTS`), and a phrase saying which."""
+    ref: dict[int, dict] = {}
+    for r in sorted((r for r in records if r["full_fidelity"]), key=lambda r: -r["dt"]):
+        ref[r["seed"]] = r
+    steps = sorted({_fmt(r["dt"]) for r in ref.values()})
+    basis = f"full fidelity (1 N/s, pulled at dt {', '.join(steps)} s)" if ref else "none"
     return ref, basis
 
 

@@ -32,10 +32,18 @@ def test_record_of_a_finished_run(small_run, tmp_path):
     assert rec["steps"] == summary["steps"] and rec["cpu"]
 
 
-def test_full_fidelity_is_table1_5e7_1Ns_reference_fill():
-    full = [v for v in fidelity.plan() if v.full_fidelity]
-    assert full and all(v.youngs_scale == 1.0 and v.dt == 5e-7 and v.pull_rate == 1.0 for v in full)
-    assert len({v.name for v in fidelity.plan()}) == len(fidelity.plan())
+def test_full_fidelity_is_table1_1Ns_reference_fill_at_5e7_or_a_validated_step():
+    plan = fidelity.plan()
+    full = [v for v in plan if v.full_fidelity]
+    assert full and all(v.youngs_scale == 1.0 and v.pull_rate == 1.0 and v.pour_dt == 5e-7
+                        and v.prep == fidelity.REFERENCE_PREP for v in full)
+    assert {v.dt for v in full} == {5e-7} | set(fidelity.VALIDATED_PULL_DTS)
+    # the record says which step: the strict one by name, a validated one with its evidence
+    assert all((v.full_fidelity_basis == "Table 1, 5e-7 s, 1 N/s") == (v.dt == 5e-7) for v in full)
+    assert all("chaos floor" in v.full_fidelity_basis for v in full if v.dt != 5e-7)
+    # not full fidelity: a packing poured at a larger step, softened moduli, or a faster pull
+    assert not any(v.full_fidelity for v in plan if v.pour_dt != 5e-7 or v.youngs_scale != 1.0 or v.pull_rate != 1.0)
+    assert len({v.name for v in plan}) == len(plan)
 
 
 def test_exported_packing_is_small_and_forks(small_run, tmp_path):
