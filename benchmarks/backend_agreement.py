@@ -13,8 +13,15 @@ full stiffness (``benchmarks/fidelity.py``'s ``pack_hold_Y1_dt5e-7_s<seed>``) is
 1e-4 in the time step moves F_pf by 1-6 %, fidelity's "chaos" group), so the engines agree when
 their difference is within that floor, not to round-off.
 
-**Independent fills on both backends** (five seeds each, the preparation fidelity settles on)
-are the second part, still to run: ``--list`` shows the plan.
+**Independent fills on both backends** (the second part): five fills per backend, each a whole
+run (fill, settle, trim, relax, pull at 40 N/s) with the study preset's preparation (full
+stiffness, the intruder held on the floor until the pull, 1 kg/s) and one time step for the whole
+run, 1e-6 s (the LIGGGHTS backend has no separate pull step). The Numba fills are fidelity's
+``pack_hold_Y1_dt1e-6_s<k>`` (group ``prep_dt``), the LIGGGHTS ones the same runs with
+``--backend liggghts`` (``..._lig``). Per backend: the mean and spread of the packing fraction,
+the beads, the coordination number, the loads at rest and ``F_pf``; between them, the difference
+of the means with Welch's t, its degrees of freedom, p-value and 95 % interval (``welch`` in the
+summary record).
 
 Runs live in fidelity's run folder (``GRANFAIL_FIDELITY_RUNS``) and resume like fidelity's.
 Writes ``benchmarks/results/backend_agreement.json`` (one record per run, fidelity's fields plus
@@ -39,6 +46,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import fidelity as fd  # noqa: E402
 
@@ -46,6 +55,10 @@ RESULTS = fd.RESULTS
 MARK, END = "<!-- backend-agreement -->", "<!-- /backend-agreement -->"
 SEEDS = (0, 1)
 RATE, DT = 40.0, 2e-6
+#: Independent fills per backend, and their one time step.
+FILL_SEEDS, FILL_DT = range(5), 1e-6
+#: Compared between the backends' fills (Welch's t).
+COMPARED = ("F_pf_first_motion", "F_pf_escape", "packing_fraction", "n_beads", "coordination_number")
 
 
 def _engine_fork(source: fd.Variant, backend: str, zero_history: bool, tag: str) -> fd.Variant:
@@ -59,6 +72,42 @@ def plan() -> list[fd.Variant]:
     for s in SEEDS:
         pack = fd.pack(fd.REFERENCE_PREP, 1.0, s)
         out += [_engine_fork(pack, "numba", True, "nb_h0"), _engine_fork(pack, "liggghts", True, "lig")]
+    for s in FILL_SEEDS:
+        out += [fd.pack(fd.REFERENCE_PREP, 1.0, s, dt=FILL_DT, group="prep_dt"),
+                fd.pack(fd.REFERENCE_PREP, 1.0, s, dt=FILL_DT, group="independent_fills", backend="liggghts")]
+    return out
+
+
+def welch(a: list[float], b: list[float]) -> dict[str, float] | None:
+    """Difference of means ``mean(b) - mean(a)`` with Welch's t-test and its 95 % interval
+    (``None`` with fewer than two values on a side)."""
+    from scipy import stats
+
+    if len(a) < 2 or len(b) < 2:
+        return None
+    ma, mb = float(np.mean(a)), float(np.mean(b))
+    va, vb = float(np.var(a, ddof=1)) / len(a), float(np.var(b, ddof=1)) / len(b)
+    se = math.sqrt(va + vb)
+    dof = (va + vb) ** 2 / (va ** 2 / (len(a) - 1) + vb ** 2 / (len(b) - 1)) if va + vb > 0 else math.inf
+    if se == 0.0:  # no spread on either side: the means differ or they do not
+        t, p = (math.copysign(math.inf, mb - ma), 0.0) if mb != ma else (0.0, 1.0)
+    else:
+        t = (mb - ma) / se
+        p = float(2 * stats.t.sf(abs(t), dof))
+    half = float(stats.t.ppf(0.975, dof)) * se if math.isfinite(dof) else 0.0
+    return {"mean_a": ma, "mean_b": mb, "diff": mb - ma, "rel_diff": (mb - ma) / ma if ma else math.nan,
+            "se": se, "t": t, "dof": dof, "p": p, "ci95": [mb - ma - half, mb - ma + half], "n_a": len(a),
+            "n_b": len(b), "sd_a": float(np.std(a, ddof=1)), "sd_b": float(np.std(b, ddof=1))}
+
+
+def fill_summary(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """LIGGGHTS fills against Numba fills, quantity by quantity (Welch: b = LIGGGHTS, a = Numba)."""
+    fills = [r for r in records if not r["same_packing"]]
+    by = {b: [r for r in fills if r["backend"] == b] for b in ("numba", "liggghts")}
+    out: dict[str, Any] = {"summary": "independent_fills", "n_numba": len(by["numba"]), "n_liggghts": len(by["liggghts"])}
+    for key in COMPARED:
+        vals = {b: [float(r[key]) for r in rs if r.get(key) is not None] for b, rs in by.items()}
+        out[key] = welch(vals["numba"], vals["liggghts"])
     return out
 
 
@@ -68,13 +117,21 @@ def _with_history(v: fd.Variant) -> str:
 
 
 def report(variants: list[fd.Variant], runs: Path) -> list[dict[str, Any]]:
+    path = RESULTS / "backend_agreement.json"
+    old = {r["variant"]: r for r in json.loads(path.read_text()) if "variant" in r} if path.exists() else {}
     records = []
     for v in variants:
         if fd._state(runs, v) != "done":
+            if v.name in old:
+                records.append(old[v.name])  # measured earlier (its run files may be elsewhere now)
             continue
-        r = fd.measure(runs, v)
-        r |= {"backend": v.backend, "zero_history": v.zero_history, "same_packing": True,
-              "same_pull_with_history": _with_history(v)}
+        r = dict(fd.measured_elsewhere(runs, v) or fd.measure(runs, v))
+        same = v.source is not None
+        r |= {"backend": v.backend, "zero_history": v.zero_history, "same_packing": same}
+        if not same:
+            records.append(r)
+            continue
+        r["same_pull_with_history"] = _with_history(v)
         ref = fd._run_file(runs, _with_history(v))
         if ref.exists():
             from granfail.runfile import RunFile
@@ -88,8 +145,9 @@ def report(variants: list[fd.Variant], runs: Path) -> list[dict[str, Any]]:
         for key in ("F_pf_first_motion", "F_pf_escape"):
             r[f"dev_{key}_vs_numba_h0"] = (r[key] / ctl[key] - 1) if ctl and ctl.get(key) and r.get(key) else None
     RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "backend_agreement.json").write_text(json.dumps(records, indent=1, default=float) + "\n")
-    _write_table(records)
+    summary = fill_summary(records)
+    path.write_text(json.dumps(records + [summary], indent=1, default=float) + "\n")
+    _write_table(records, summary)
     return records
 
 
@@ -97,12 +155,12 @@ def _pct(x: Any) -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:+.1f} %"
 
 
-def table(records: list[dict[str, Any]]) -> str:
+def table(records: list[dict[str, Any]], summary: dict[str, Any] | None = None) -> str:
     lines = ["Same packing (full stiffness, held-intruder fill, 40 N/s, dt 2e-6 s), F_pf in F_0 of the packing:", "",
              "| pull | backend | history | F_pf first / escape | with history (same pull) | LIGGGHTS vs Numba h0 "
              "(first / escape) | N_b before | steps | wall (s) |",
              "|---|---|---|---|---|---|---|---|---|"]
-    for r in records:
+    for r in (r for r in records if r["same_packing"]):
         wh = (f"{r['with_history_F_pf_first_motion']:.2f} / {r['with_history_F_pf_escape']:.2f}"
               if r.get("with_history_F_pf_escape") else "-")
         lines.append(
@@ -110,16 +168,40 @@ def table(records: list[dict[str, Any]]) -> str:
             f"{r['F_pf_first_motion']:.2f} / {r['F_pf_escape']:.2f} | {wh} | "
             f"{_pct(r.get('dev_F_pf_first_motion_vs_numba_h0'))} / {_pct(r.get('dev_F_pf_escape_vs_numba_h0'))} | "
             f"{r.get('N_b_before_failure', float('nan')):.3f} | {r['steps']:.3g} | {r['wall_s']:.0f} |")
+    fills = [r for r in records if not r["same_packing"]]
+    if fills:
+        lines += ["", f"Independent fills (full stiffness, held-intruder fill, dt {fd._fmt(FILL_DT)} s throughout, "
+                      "40 N/s; forces in F_0):", "",
+                  "| run | backend | seed | phi | beads | Z | floor / intruder-floor / side-wall load (N) | "
+                  "F_pf first / escape | steps | wall (s) | cpu |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+        for r in sorted(fills, key=lambda r: (r["backend"], r["seed"])):
+            st = r.get("stress_state_N") or {}
+            lines.append(
+                f"| {r['variant']} | {r['backend']} | {r['seed']} | {r['packing_fraction']:.4f} | {r['n_beads']} | "
+                f"{r.get('coordination_number', float('nan')):.2f} | {st.get('floor_load', float('nan')):.2f} / "
+                f"{st.get('intruder_floor_load', float('nan')):.2f} / {st.get('side_wall_load', float('nan')):.2f} | "
+                f"{r['F_pf_first_motion']:.2f} / {r['F_pf_escape']:.2f} | {r['steps']:.3g} | {r['wall_s']:.0f} | "
+                f"{r.get('cpu', '-')} |")
+    if summary and any(summary.get(k) for k in COMPARED):
+        lines += ["", f"LIGGGHTS minus Numba over the fills ({summary['n_liggghts']} against {summary['n_numba']}; "
+                      "Welch's t):", "", "| quantity | Numba mean (sd) | LIGGGHTS mean (sd) | difference | 95 % interval "
+                      "| t | dof | p |", "|---|---|---|---|---|---|---|---|"]
+        for key in COMPARED:
+            w = summary.get(key)
+            if w:
+                lines.append(f"| {key} | {w['mean_a']:.4g} ({w['sd_a']:.2g}) | {w['mean_b']:.4g} ({w['sd_b']:.2g}) | "
+                             f"{w['diff']:+.3g} ({100 * w['rel_diff']:+.1f} %) | {w['ci95'][0]:+.3g} .. "
+                             f"{w['ci95'][1]:+.3g} | {w['t']:.2f} | {w['dof']:.1f} | {w['p']:.2f} |")
     return "\n".join(lines)
 
 
-def _write_table(records: list[dict[str, Any]]) -> None:
+def _write_table(records: list[dict[str, Any]], summary: dict[str, Any] | None = None) -> None:
     doc = RESULTS.parent.parent / "BENCHMARKS.md"
     text = doc.read_text()
     if MARK in text and END in text:
         head, _, rest = text.partition(MARK)
         _, _, tail = rest.partition(END)
-        doc.write_text(head + MARK + "\n" + table(records) + "\n" + END + tail)
+        doc.write_text(head + MARK + "\n" + table(records, summary) + "\n" + END + tail)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -139,7 +221,8 @@ def main(argv: list[str] | None = None) -> int:
     if not args.report:
         chosen = [v for v in variants if any(fnmatch.fnmatch(v.name, p) for p in args.only)]
         fd.execute(chosen, args.runs, args.jobs, on_done=lambda: report(variants, args.runs))
-    print(table(report(variants, args.runs)))
+    records = report(variants, args.runs)
+    print(table(records, fill_summary(records)))
     return 0
 
 

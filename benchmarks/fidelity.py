@@ -130,16 +130,17 @@ def _fmt(x: float) -> str:
 
 
 def pack(prep: str, youngs: float, seed: int, dt: float | None = None, group: str = "packing",
-         pull_dt: float | None = None) -> Variant:
+         pull_dt: float | None = None, backend: str = "numba") -> Variant:
     """A full run at ``PACK_RATE`` (its time step: ``dt`` or the Rayleigh-scaled default; the
-    pull's: ``pull_dt``, default the same)."""
+    pull's: ``pull_dt``, default the same) on ``backend`` (name suffix ``_lig`` for LIGGGHTS)."""
     dt = dt if dt is not None else FULL_DT / math.sqrt(youngs)
-    name = f"pack_{prep}_Y{_fmt(youngs)}_dt{_fmt(dt)}" + (f"_pdt{_fmt(pull_dt)}" if pull_dt else "") + f"_s{seed}"
+    name = (f"pack_{prep}_Y{_fmt(youngs)}_dt{_fmt(dt)}" + (f"_pdt{_fmt(pull_dt)}" if pull_dt else "") + f"_s{seed}"
+            + ("_lig" if backend == "liggghts" else ""))
     over = {**PREPS[prep], **COMMON, "scene.youngs_scale": youngs, "simulation.dt": dt, "pull.rate": PACK_RATE,
             "seed": seed}
     if pull_dt:
         over["simulation.pull_dt"] = pull_dt
-    return Variant(name, group, prep, youngs, seed, pull_dt or dt, PACK_RATE, None, over, pour_dt=dt)
+    return Variant(name, group, prep, youngs, seed, pull_dt or dt, PACK_RATE, None, over, backend=backend, pour_dt=dt)
 
 
 #: Contact-law options a fork can switch on (issue 13), by the tag its name gets.
@@ -307,7 +308,8 @@ def _command(runs: Path, v: Variant, state: str) -> list[str]:
     sets = [f"{k}={json.dumps(val) if isinstance(val, (list, str, bool)) else repr(val)}" for k, val in v.overrides.items()]
     flags = [x for s in sets for x in ("--set", s)]
     if v.source is None:
-        return exe + ["run", "--preset", "reference", *flags, "--out", str(runs / v.name), "--force"]
+        engine = ["--backend", v.backend] if v.backend != "numba" else []
+        return exe + ["run", "--preset", "reference", *flags, *engine, "--out", str(runs / v.name), "--force"]
     engine = (["--backend", v.backend] if v.backend != "numba" else []) + (["--zero-history"] if v.zero_history else [])
     return exe + ["fork", str(runs / v.source / "run.h5"), *flags, *engine, "--out", str(runs / v.name), "--force"]
 
@@ -394,6 +396,7 @@ def measure(runs: Path, v: Variant) -> dict[str, Any]:
         rec["N_b_before_failure"] = float(np.nanmax(nb)) if np.isfinite(nb).any() else math.nan
         w = rf.windowed()
         rec["F_w_at_escape"] = _interp(w["time"], w["F_w"], ev["escape"]["time"]) / f0
+    rec |= _at_rest(rf)
     # One force-network measure: beta_0 total persistence at a fixed pull force.
     info = [(k, i) for k, i in enumerate(rf.snapshot_info()) if i.get("phase") == "pull"]
     if info:
@@ -411,8 +414,33 @@ def measure(runs: Path, v: Variant) -> dict[str, Any]:
     return rec
 
 
+def _at_rest(rf) -> dict[str, float]:
+    """The packing at rest (its last relaxed snapshot): contacts per body, bead-bead and
+    bead-intruder (walls apart), and wall contacts per body."""
+    rest = [k for k, i in enumerate(rf.snapshot_info()) if i.get("phase") == "relaxed"]
+    if not rest:
+        return {}
+    snap = rf.snapshot(rest[-1])
+    return {"coordination_number": 2.0 * len(snap.contacts) / snap.n_bodies,
+            "wall_contacts_per_body": len(snap.wall_contacts) / snap.n_bodies}
+
+
+def measured_elsewhere(runs: Path, v: Variant) -> dict[str, Any] | None:
+    """The ``fidelity.json`` record of a run copied in from :data:`PACKINGS` (measured on the
+    machine it ran on; what the run file alone decides is added if missing), or ``None``."""
+    from granfail.runfile import RunFile
+
+    path = RESULTS / "fidelity.json"
+    if not (_imported_marker(runs, v).exists() and path.exists()):
+        return None
+    rec = next((r for r in json.loads(path.read_text()) if r["variant"] == v.name), None)
+    return None if rec is None else {**_at_rest(RunFile(_run_file(runs, v))), **rec}
+
+
 def report(variants: list[Variant], runs: Path, out: Path = RESULTS) -> list[dict[str, Any]]:
     """Measure the finished runs, add deviations from the full-fidelity reference, write files."""
+    from granfail.runfile import RunFile
+
     old = {}
     path = out / "fidelity.json"
     if path.exists():
@@ -420,7 +448,7 @@ def report(variants: list[Variant], runs: Path, out: Path = RESULTS) -> list[dic
     records = []
     for v in variants:
         if v.name in old and _imported_marker(runs, v).exists():
-            records.append(old[v.name])
+            records.append({**_at_rest(RunFile(_run_file(runs, v))), **old[v.name]})
         elif _state(runs, v) == "done":
             try:
                 records.append(measure(runs, v))

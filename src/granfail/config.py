@@ -258,9 +258,18 @@ PRESETS: dict[str, dict[str, Any]] = {
         "pull": {"rate": 1.0},
         "output": {"map_forces": [0.0, 5.0, 10.0, 20.0]},
     },
-    # Base of the SPEC section 7 grid (see granfail.study.STUDY_GRID): demo cost per run.
-    "study": {**copy.deepcopy(_REDUCED_COST),
-              "output": {"sample_interval": 0.05, "snapshot_every_force": 0.0, "checkpoint_wall_s": 60.0}},
+    # Base of the SPEC section 7 grid (see granfail.study.STUDY_GRID), measured against the
+    # full-fidelity runs by benchmarks/fidelity.py (group "study_candidate", the same settings):
+    # Table 1 moduli (softened moduli fail another way: early creep), the intruder held on the
+    # floor through fill and relaxation, the pour at 1e-6 s (its impacts keep 20 steps per
+    # contact) and the pull at 2e-6 s (0.30 of the Rayleigh step; 5e-7 s gave the same escape
+    # within the chaos floor), 40 N/s.
+    "study": {"scene": {"youngs_scale": 1.0},
+              "simulation": {"dt": 1e-6, "pull_dt": 2e-6},
+              "fill": {"mass_flow_rate": 1.0, "hold_intruder": 1.0},
+              "relax": {"ke_threshold": 1e-5, "max_time": 1.0, "rattler_wait": 0.02},
+              "pull": {"rate": 40.0, "out_rise": 0.5},
+              "output": {"snapshot_every_force": 0.0, "checkpoint_wall_s": 60.0}},
 }
 
 

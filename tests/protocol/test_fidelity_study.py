@@ -63,3 +63,19 @@ def test_exported_packing_is_small_and_forks(small_run, tmp_path):
 def test_command_line_refuses_bad_jobs(bad, capsys):
     with pytest.raises(SystemExit):
         fidelity.main(bad + ["--list"])
+
+
+def test_the_study_preset_is_the_measured_study_candidate():
+    # The study preset's deviation is measured by the fidelity runs of group "study_candidate",
+    # which run the reference preset with overrides: the two must be the same physics, key for key
+    # (output, threads and how far the intruder is followed after escape aside).
+    from granfail import config
+
+    cand = next(v for v in fidelity.plan() if v.group == "study_candidate")
+    measured = config.build(preset="reference", overrides=cand.overrides)
+    preset = config.build(preset="study", overrides={"seed": cand.seed})
+    ignore = ("output.", "simulation.threads", "pull.out_rise")
+    keys = [k for k in config.all_keys() if not k.startswith(ignore)]
+    differ = [(k, config.get(measured, k), config.get(preset, k)) for k in keys
+              if config.get(measured, k) != config.get(preset, k)]
+    assert not differ
