@@ -459,6 +459,7 @@ def report(variants: list[Variant], runs: Path, out: Path = RESULTS) -> list[dic
     _deviations(records)
     out.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(records, indent=1, default=float) + "\n")
+    (out / "fidelity_preparation.json").write_text(json.dumps(preparation(records), indent=1) + "\n")
     (out / "fidelity.md").write_text(table(records))
     _into_benchmarks_md(table(records))
     try:
@@ -529,8 +530,9 @@ def table(records: list[dict[str, Any]]) -> str:
              "reference pull for forks of a reference packing, else against the mean over reference seeds.", "",
              "| variant | Y scale | dt (s) | rate (N/s) | seed | phi | F_pf first / escape (F_0) | vs own packing "
              "(40 N/s) | vs reference | rise at 0.5 / 0.9 F_esc (D_i) | N_b before | F_w at escape (F_0) "
-             "| TP0 at 10 F_0 | steps | wall (s) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| TP0 at 10 F_0 | loads at rest: floor / intruder-floor / beads on intruder / side wall (N) | steps "
+             "| wall (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in records:
         lines.append(
             f"| {r['variant']} | {_fmt(r['youngs_scale'])} | {_fmt(r['dt'])} | {_fmt(r['pull_rate'])} | {r['seed']} "
@@ -539,8 +541,58 @@ def table(records: list[dict[str, Any]]) -> str:
             f"| {pc(r.get('dev_F_pf_first_motion'))} / {pc(r.get('dev_F_pf_escape'))} "
             f"| {g(r.get('rise_at_0.5_escape'), '{:.2e}')} / {g(r.get('rise_at_0.9_escape'), '{:.2e}')} "
             f"| {g(r.get('N_b_before_failure'), '{:.3f}')} | {g(r.get('F_w_at_escape'), '{:.2f}')} "
-            f"| {g(r.get('TP0_at_F'), '{:.1f}')} | {r['steps']:.3g} | {r['wall_s']:.0f} |")
+            f"| {g(r.get('TP0_at_F'), '{:.1f}')} | {_loads(r)} | {r['steps']:.3g} | {r['wall_s']:.0f} |")
+    prep = preparation(records)
+    if prep["packings"] >= 3:
+        lines += ["", f"What the fill decides ({prep['packings']} independent full-stiffness packings, 40 N/s pulls): "
+                      "Pearson r of F_pf with each quantity at rest, and its p-value.", "",
+                  "| quantity at rest | r with first motion (p) | r with escape (p) | range over the packings |",
+                  "|---|---|---|---|"]
+        for q in prep["quantities"]:
+            lines.append(f"| {q['quantity']} | {q['r_first_motion']:+.2f} ({q['p_first_motion']:.3f}) | "
+                         f"{q['r_escape']:+.2f} ({q['p_escape']:.3f}) | {q['min']:.4g} .. {q['max']:.4g} |")
     return "\n".join(lines) + "\n"
+
+
+def _loads(r: dict[str, Any]) -> str:
+    st = r.get("stress_state_N") or {}
+    keys = ("floor_load", "intruder_floor_load", "beads_on_intruder", "side_wall_load")
+    return " / ".join(f"{st[k]:.2f}" if k in st else "-" for k in keys)
+
+
+#: Quantities at rest whose link with F_pf the preparation study reads (stress-state keys or
+#: record keys).
+AT_REST = ("beads_on_intruder", "intruder_floor_load", "side_wall_load", "floor_load", "packing_fraction",
+           "n_beads", "coordination_number")
+
+
+def preparation(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """Across independent full-stiffness packings (one record per fill: the packing run itself,
+    pulled at 40 N/s), how F_pf goes with each quantity at rest (Pearson r and its p-value)."""
+    from scipy import stats
+
+    seen, fills = set(), []
+    for r in records:
+        if r["fork_of"] is None and r["youngs_scale"] == 1.0 and r["pull_rate"] == PACK_RATE:
+            # the pull's step does not change the fill: one record per (preparation, pour step, seed)
+            key = (r["prep"], r.get("pour_dt", r["run_dt"]), r["seed"], r.get("backend", "numba"))
+            if key not in seen:
+                seen.add(key)
+                fills.append(r)
+    out: dict[str, Any] = {"packings": len(fills), "variants": [r["variant"] for r in fills], "quantities": []}
+    fm = np.array([r["F_pf_first_motion"] for r in fills], float)
+    es = np.array([r["F_pf_escape"] for r in fills], float)
+    for q in AT_REST:
+        v = np.array([(r.get("stress_state_N") or {}).get(q, r.get(q, math.nan)) for r in fills], float)
+        ok = np.isfinite(v) & np.isfinite(fm) & np.isfinite(es)
+        if ok.sum() < 3 or np.ptp(v[ok]) == 0:
+            continue
+        r1, p1 = stats.pearsonr(v[ok], fm[ok])
+        r2, p2 = stats.pearsonr(v[ok], es[ok])
+        out["quantities"].append({"quantity": q, "n": int(ok.sum()), "r_first_motion": float(r1),
+                                  "p_first_motion": float(p1), "r_escape": float(r2), "p_escape": float(p2),
+                                  "min": float(v[ok].min()), "max": float(v[ok].max())})
+    return out
 
 
 def plot(records: list[dict[str, Any]], path: Path) -> None:
