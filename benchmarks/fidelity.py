@@ -40,7 +40,7 @@ import os
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -110,6 +110,8 @@ class Variant:
     zero_history: bool = False
     #: The time step of the fill and relaxation (of the source packing, for a fork).
     pour_dt: float | None = None
+    #: The preset a packing run starts from (``overrides`` on top).
+    preset: str = "reference"
 
     @property
     def full_fidelity(self) -> bool:
@@ -141,6 +143,14 @@ def pack(prep: str, youngs: float, seed: int, dt: float | None = None, group: st
     if pull_dt:
         over["simulation.pull_dt"] = pull_dt
     return Variant(name, group, prep, youngs, seed, pull_dt or dt, PACK_RATE, None, over, backend=backend, pour_dt=dt)
+
+
+def study_preset_run(seed: int) -> Variant:
+    """``granfail run --preset study`` itself (output settings of :data:`COMMON` aside, which
+    change no result), named as the reference-preset run of the same settings it equals
+    (``pack(REFERENCE_PREP, 1.0, seed, dt=1e-6, pull_dt=2e-6)``; a test keeps the two equal)."""
+    same = pack(REFERENCE_PREP, 1.0, seed, dt=1e-6, pull_dt=2e-6, group="study_candidate")
+    return replace(same, overrides={**COMMON, "seed": seed}, preset="study")
 
 
 #: Contact-law options a fork can switch on (issue 13), by the tag its name gets.
@@ -197,13 +207,16 @@ def plan() -> list[Variant]:
     out += [fork(ref[s], PACK_RATE, 2e-6, "contact_law", law="capT_limD") for s in (0, 1)]
     # 4c. The study-preset candidate: full stiffness, the pour at 1e-6 s, the pull at 2e-6 s
     #     (simulation.pull_dt), 40 N/s: about 0.95e6 steps, 11 min on one quiet core.
-    out += [pack(REFERENCE_PREP, 1.0, s, dt=1e-6, pull_dt=2e-6, group="study_candidate") for s in range(5)]
+    #     Fills 0-3 ran as the reference preset with these overrides, the later ones as
+    #     `granfail run --preset study` (the same physics, tested).
+    out += [pack(REFERENCE_PREP, 1.0, s, dt=1e-6, pull_dt=2e-6, group="study_candidate") for s in range(4)]
+    out += [study_preset_run(4)]
     # 4d. The rate alone at 5 N/s on the reference packings (with 1, 10, 40 N/s: the rate curve).
     out += [fork(ref[s], 5.0, 2e-6, "rate") for s in (0, 1)]
     # 4e. The preparation at the study's settings: the trim against pouring the beads that settle
     #     to H (five fills each), then more fills of the study candidate for its mean.
     out += [pack("holdnotrim", 1.0, s, dt=1e-6, pull_dt=2e-6, group="prep_trim") for s in range(5)]
-    out += [pack(REFERENCE_PREP, 1.0, s, dt=1e-6, pull_dt=2e-6, group="study_candidate") for s in range(5, 10)]
+    out += [study_preset_run(s) for s in range(5, 10)]
     # 5. Candidates for the presets, the seed spread, the rate and the preparation alone.
     out += [y10[1], fork(ref[1], 1.0, 2e-6, "reference"), fork(ref[1], 10.0, None, "dt")]
     for s in (0, 1):
@@ -309,7 +322,7 @@ def _command(runs: Path, v: Variant, state: str) -> list[str]:
     flags = [x for s in sets for x in ("--set", s)]
     if v.source is None:
         engine = ["--backend", v.backend] if v.backend != "numba" else []
-        return exe + ["run", "--preset", "reference", *flags, *engine, "--out", str(runs / v.name), "--force"]
+        return exe + ["run", "--preset", v.preset, *flags, *engine, "--out", str(runs / v.name), "--force"]
     engine = (["--backend", v.backend] if v.backend != "numba" else []) + (["--zero-history"] if v.zero_history else [])
     return exe + ["fork", str(runs / v.source / "run.h5"), *flags, *engine, "--out", str(runs / v.name), "--force"]
 

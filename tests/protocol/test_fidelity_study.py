@@ -71,9 +71,13 @@ def test_the_study_preset_is_the_measured_study_candidate():
     # (output, threads and how far the intruder is followed after escape aside).
     from granfail import config
 
-    cand = next(v for v in fidelity.plan() if v.group == "study_candidate")
+    cand = next(v for v in fidelity.plan() if v.group == "study_candidate" and v.preset == "reference")
     measured = config.build(preset="reference", overrides=cand.overrides)
     preset = config.build(preset="study", overrides={"seed": cand.seed})
+    # and the fidelity runs of the preset itself differ from it in output settings only
+    own = next(v for v in fidelity.plan() if v.group == "study_candidate" and v.preset == "study")
+    assert own.name == fidelity.pack(fidelity.REFERENCE_PREP, 1.0, own.seed, dt=1e-6, pull_dt=2e-6).name
+    assert all(k.startswith(("output.", "simulation.threads", "pull.out_rise")) or k == "seed" for k in own.overrides)
     ignore = ("output.", "simulation.threads", "pull.out_rise")
     keys = [k for k in config.all_keys() if not k.startswith(ignore)]
     differ = [(k, config.get(measured, k), config.get(preset, k)) for k in keys
