@@ -650,38 +650,73 @@ def _spread(rs: list[dict[str, Any]], key: str) -> str:
     return f"{min(vals):.1f}-{max(vals):.1f}" if len(vals) > 1 else (f"{vals[0]:.1f}" if vals else "-")
 
 
+def _cost(rs: list[dict[str, Any]]) -> str:
+    """Steps and wall time per run, by the CPU the runs ran on."""
+    by: dict[str, list[dict[str, Any]]] = {}
+    for r in rs:
+        by.setdefault(r.get("cpu", "?"), []).append(r)
+    parts = [f"{_mean(g, 'wall_s') / 60:.0f} min wall on {cpu} ({len(g)} runs, one thread each, two at once on "
+             "two cores)" for cpu, g in by.items()]
+    return f"{_mean(rs, 'steps'):.3g} steps per run, " + "; ".join(parts)
+
+
+def _against(rs: list[dict[str, Any]], ref: dict[int, dict], basis: str) -> str:
+    es, ref_es = _mean(rs, "F_pf_escape"), _mean(list(ref.values()), "F_pf_escape")
+    fm, ref_fm = _mean(rs, "F_pf_first_motion"), _mean(list(ref.values()), "F_pf_first_motion")
+    return (f"against full fidelity ({basis}; {len(ref)} fills: {ref_fm:.1f} / {ref_es:.1f} F_0): "
+            f"{100 * (fm / ref_fm - 1):+.0f} % at first motion, {100 * (es / ref_es - 1):+.0f} % at escape")
+
+
+def _paired_rate(records: list[dict[str, Any]], ref: dict[int, dict]) -> str | None:
+    """The pull rate alone: each full-fidelity pull against the 40 N/s pull of the same packing
+    at the same step."""
+    by = {r["variant"]: r for r in records}
+    devs = []
+    for r in ref.values():
+        fast = by.get(f"{r['fork_of']}__r{_fmt(PACK_RATE)}_dt{_fmt(r['dt'])}")
+        if fast:
+            devs.append((fast["F_pf_first_motion"] / r["F_pf_first_motion"] - 1,
+                         fast["F_pf_escape"] / r["F_pf_escape"] - 1))
+    if not devs:
+        return None
+    return ("the pull rate alone, same packings: 40 N/s against 1 N/s "
+            + ", ".join(f"{100 * a:+.1f} % / {100 * b:+.1f} %" for a, b in devs) + " (first motion / escape)")
+
+
 def preset_fidelity(records: list[dict[str, Any]]) -> dict[str, Any]:
     """What ``granfail config --preset NAME`` says about each preset, from the finished records."""
     ref, basis = _reference(records)
-    stiff = [r for r in records if r["group"] == "packing" and r["youngs_scale"] == 1.0 and r["dt"] == FULL_DT]
     demo = [r for r in records if r["group"] == "demo_preset" and r["fork_of"] is None]
+    study = [r for r in records if r["group"] == "study_candidate" and r["fork_of"] is None]
     date = time.strftime("%Y-%m-%d")
-    cpu = records[0]["cpu"] if records else cpu_model()
     out: dict[str, Any] = {}
-    if demo:
-        lines = [f"F_pf first motion / escape {_mean(demo, 'F_pf_first_motion'):.1f} / {_mean(demo, 'F_pf_escape'):.1f}"
-                 f" F_0 (mean of {len(demo)} fills; escape {_spread(demo, 'F_pf_escape')})"]
-        if stiff:
-            fm, es = _mean(stiff, "F_pf_first_motion"), _mean(stiff, "F_pf_escape")
-            lines.append(f"full stiffness at the same 40 N/s (Table 1, dt 5e-7 s, {len(stiff)} fills): "
-                         f"{fm:.1f} / {es:.1f} F_0, so {100 * (_mean(demo, 'F_pf_first_motion') / fm - 1):+.0f} % / "
-                         f"{100 * (_mean(demo, 'F_pf_escape') / es - 1):+.0f} %")
-            lines.append(f"the softened bed creeps early: rise {_mean(demo, 'rise_at_0.5_escape'):.2g} D_i at half the "
-                         f"escape force, against {_mean(stiff, 'rise_at_0.5_escape'):.2g} D_i at full stiffness")
+    for name, rs in (("demo", demo), ("study", study)):
+        if not rs:
+            continue
+        es = [r["F_pf_escape"] for r in rs if r.get("F_pf_escape")]
+        lines = [f"F_pf first motion / escape {_mean(rs, 'F_pf_first_motion'):.1f} / {_mean(rs, 'F_pf_escape'):.1f} F_0, "
+                 f"mean of {len(rs)} fills (escape {_spread(rs, 'F_pf_escape')}"
+                 + (f", sd {np.std(es, ddof=1):.1f}: the mean of {len(es)} fills is known to "
+                    f"+-{np.std(es, ddof=1) / math.sqrt(len(es)) / np.mean(es) * 100:.0f} %" if len(es) > 1 else "") + ")"]
         if ref:
-            lines.append(f"against the reference ({basis}): {100 * (_mean(demo, 'F_pf_escape') / _mean(list(ref.values()), 'F_pf_escape') - 1):+.0f} % at escape")
+            lines.append(_against(rs, ref, basis))
+            creep = _mean(list(ref.values()), "rise_at_0.5_escape")
+            lines.append(f"rise at half the escape force {_mean(rs, 'rise_at_0.5_escape'):.2g} D_i, full fidelity "
+                         f"{creep:.2g} D_i")
         else:
-            lines.append("against the full-fidelity run (1 N/s): not measured yet (its runs are in benchmarks/fidelity.py)")
-        lines.append(f"cost {_mean(demo, 'steps'):.3g} steps; {date}, {cpu}")
-        out["demo"] = {"lines": lines}
-        out["study"] = {"lines": ["the demo's settings for every grid point, so the demo's error: " + lines[1]
-                                  if len(lines) > 1 else lines[0]] + lines[2:]}
-    if stiff:
+            lines.append("against the full-fidelity run (1 N/s): not measured yet (benchmarks/fidelity.py)")
+        if name == "study" and ref and (pr := _paired_rate(records, ref)):
+            lines.append(pr)
+        lines.append(f"cost {_cost(rs)}; {date}")
+        out[name] = {"lines": lines}
+    if ref:
+        full = list(ref.values())
         out["reference"] = {"lines": [
-            f"the fill and relaxation cost {_mean(stiff, 'steps') - _mean(stiff, 'pull_steps'):.3g} steps "
-            f"({len(stiff)} fills, {_mean(stiff, 'steps_per_s'):.3g} steps/s per run with two runs on two cores of {cpu});",
-            f"the pull at 1 N/s about {_mean(stiff, 'F_pf_escape_N') / 1.0 / FULL_DT:.2g} steps to escape "
-            f"({_mean(stiff, 'F_pf_escape_N') / 1.0 / FULL_DT / max(_mean(stiff, 'steps_per_s'), 1) / 3600:.1f} h at that rate)"]}
+            f"{len(full)} full-fidelity fills ({basis}): F_pf first motion / escape "
+            + ", ".join(f"{r['F_pf_first_motion']:.1f} / {r['F_pf_escape']:.1f}" for r in full) + " F_0",
+            f"the pull to escape {_cost(full)} at its step; at 5e-7 s it is "
+            f"{max(r['dt'] for r in full) / FULL_DT:.0f} times the steps; the fill and relaxation (5e-7 s) about "
+            f"{_mean([r for r in records if r['variant'] in {f['fork_of'] for f in full}], 'steps') - _mean([r for r in records if r['variant'] in {f['fork_of'] for f in full}], 'pull_steps'):.3g} steps"]}
     return out
 
 
