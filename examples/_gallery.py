@@ -52,12 +52,14 @@ def parser(description: str) -> argparse.ArgumentParser:
 
 
 def run_config(quick: bool, **changes) -> dict:
-    """The config of the script's run: the quick inputs, or the demo preset on the reference column."""
+    """The config of the script's run: the quick inputs, or the study preset on the reference
+    column (full stiffness: its error against full fidelity is measured, `granfail config
+    --preset study`), with a snapshot every F_0 and force maps."""
     if quick:
         cfg = config.merge(config.defaults(), QUICK)
     else:
-        cfg = config.build(preset="demo", overrides={"output.snapshot_every_force": 1.0,
-                                                     "output.map_forces": [0.0, 10.0, 20.0, 30.0]})
+        cfg = config.build(preset="study", overrides={"output.snapshot_every_force": 1.0,
+                                                      "output.map_forces": [0.0, 10.0, 20.0, 30.0]})
     return config.merge(cfg, config.nest(changes)) if changes else cfg
 
 
@@ -66,7 +68,7 @@ def ensure_run(args: argparse.Namespace, name: str = "pullout", **changes) -> Ru
     made now (resumed if an earlier call was interrupted)."""
     if args.run is not None:
         return RunFile(args.run)
-    folder = args.out / "runs" / f"{name}-{'quick' if args.quick else 'demo'}-{args.backend}"
+    folder = args.out / "runs" / f"{name}-{'quick' if args.quick else 'study'}-{args.backend}"
     path = folder / protocol.RUN_FILE
     if path.exists():
         rf = RunFile(path)

@@ -32,7 +32,7 @@ def main(argv=None):
     seeds = [1, 2] if args.quick else [0, 1, 2]
     grid = {"scene.column_diameter": [1.49, 1.75], "scene.fill_height": heights,
             "scene.friction": ["table1", "low"], "seed": seeds}
-    folder = args.out / "runs" / f"study-{'quick' if args.quick else 'demo'}-{args.backend}"
+    folder = args.out / "runs" / f"study-{'quick' if args.quick else 'study'}-{args.backend}"
 
     # %%
     # The grid: one run per point, made (or resumed) by granfail.study.sweep, reused next time.

@@ -11,7 +11,7 @@ intruder's height above its start, the mean normal and tangential contact forces
 """
 
 # %%
-# The run: made on first use (the demo preset on the reference column; ``--quick``: a small
+# The run: made on first use (the study preset on the reference column; ``--quick``: a small
 # softened column), then read from its run file.
 import sys
 from pathlib import Path
