@@ -757,6 +757,14 @@ def main(argv: list[str] | None = None) -> int:
 
         config.PRESET_FIDELITY_FILE.write_text(json.dumps(preset_fidelity(records), indent=1) + "\n")
         print(f"fidelity: wrote {config.PRESET_FIDELITY_FILE}")
+        doc = HERE.parent / "docs" / "protocol.md"
+        text, begin, end = doc.read_text(), config.PRESET_NOTES_BEGIN, config.PRESET_NOTES_END
+        head, _, rest = text.partition(begin)
+        _, found, tail = rest.partition(end)
+        if not found:
+            raise SystemExit(f"fidelity: {doc} has no {begin} ... {end} block")
+        doc.write_text(head + begin + config.preset_notes_markdown() + end + tail)
+        print(f"fidelity: wrote the preset notes into {doc}")
     return 0
 
 

@@ -28,3 +28,14 @@ def test_the_block_is_replaced_and_nothing_else():
     assert demo_record.replace_block(old, "new") == f"a {demo_record.BEGIN}new{demo_record.END} b"
     with pytest.raises(ValueError, match="no"):
         demo_record.replace_block("no markers", "x")
+
+
+def test_preset_notes_in_the_protocol_docs_are_the_measured_ones():
+    # benchmarks/fidelity.py --write-presets writes preset_fidelity.json and this block together
+    from granfail import config
+
+    body = (ROOT / "docs" / "protocol.md").read_text()
+    block = f"{config.PRESET_NOTES_BEGIN}{config.preset_notes_markdown()}{config.PRESET_NOTES_END}"
+    assert block in body, "docs/protocol.md: rerun python benchmarks/fidelity.py --report --write-presets"
+    for name in config.PRESETS:
+        assert all(line in body for line in config.preset_notes(name))

@@ -288,6 +288,21 @@ def preset_notes(preset: str) -> list[str]:
     return list(notes["lines"]) if notes else []
 
 
+#: Markers of the block of docs/protocol.md that shows :data:`PRESET_FIDELITY_FILE`.
+PRESET_NOTES_BEGIN, PRESET_NOTES_END = "<!-- preset-fidelity -->", "<!-- /preset-fidelity -->"
+
+
+def preset_notes_markdown() -> str:
+    """Every preset's measured notes as Markdown (the block of docs/protocol.md between
+    :data:`PRESET_NOTES_BEGIN` and :data:`PRESET_NOTES_END`; benchmarks/fidelity.py writes it)."""
+    parts = []
+    for name in PRESETS:
+        notes = preset_notes(name)
+        parts.append(f"**`{name}`**" + (":\n\n" + "\n".join(f"- {line}" for line in notes) if notes
+                                        else ": not measured against full fidelity yet"))
+    return "\n" + "\n\n".join(parts) + "\n"
+
+
 def merge(base: Mapping[str, Any], changes: Mapping[str, Any], where: str = "config") -> dict[str, Any]:
     """``base`` updated by the nested ``changes``, every changed key validated."""
     out = copy.deepcopy(dict(base))
