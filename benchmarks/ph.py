@@ -7,7 +7,8 @@ Measures, on synthetic packings (``granfail.network.synthetic``):
    exact distance (and hera's approximation) at 2,500 beads;
 3. the full time-series analysis of a 200-snapshot run of 2,500 beads;
 4. (issue 12) exact d_W2 on a real run: every consecutive pair of pull snapshots, beta_0 and
-   beta_1, whole bed and the five SPEC slabs, against POT (GUDHI), interleaved pair by pair, and
+   beta_1, whole bed and the five SPEC slabs, against POT (GUDHI), interleaved pair by pair (best
+   of 3 below 1M pairs of points), and
    the pairs 10 F_0 apart (diagrams that moved a lot). The diagrams come from a demo run, cached
    in ``benchmarks/data/ph_real_run_diagrams.npz`` (``--run RUN.h5`` recomputes them from a run).
 
@@ -142,12 +143,16 @@ def bench_real_run(dg: dict[str, np.ndarray], far: float, max_pairs: int | None)
         for region in REGIONS:
             for dim in (0, 1):
                 a, b = dg[f"s{i}_{region}_d{dim}"], dg[f"s{j}_{region}_d{dim}"]
-                t = time.perf_counter()
-                w = wasserstein(a, b)
-                ours = time.perf_counter() - t
-                t = time.perf_counter()
-                ref = gudhi.wasserstein.wasserstein_distance(-a, -b, order=2, internal_p=np.inf)
-                pot = time.perf_counter() - t
+                # Interleaved, best of a few for the small diagrams (a busy machine's minimum is
+                # the honest number; sub-millisecond calls are otherwise dominated by noise).
+                ours, pot = np.inf, np.inf
+                for _ in range(1 if len(a) * len(b) > 1_000_000 else 3):
+                    t = time.perf_counter()
+                    w = wasserstein(a, b)
+                    ours = min(ours, time.perf_counter() - t)
+                    t = time.perf_counter()
+                    ref = gudhi.wasserstein.wasserstein_distance(-a, -b, order=2, internal_p=np.inf)
+                    pot = min(pot, time.perf_counter() - t)
                 rows.append(dict(case=case, region=region, dim=dim, snapshots=[i, j],
                                  F_p=[float(fp[i]), float(fp[j])], n_points=[len(a), len(b)], ours_s=ours,
                                  pot_s=pot, ratio=pot / ours, d_w2=w, d_w2_pot=float(ref),

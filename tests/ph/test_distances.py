@@ -150,9 +150,10 @@ def test_bad_arguments():
 @pytest.mark.parametrize("k, rounds", [(3, 12), (2, 0)])
 def test_certificate_rounds_and_fallback_are_exact(consecutive, k, rounds):
     # k=3: the first candidate graph misses the optimum, the certificate must add pairs and
-    # re-solve (warm start); rounds=0: no certificate at all, the pruned-graph solve is used.
+    # re-solve (warm start); rounds=0: no certificate at all, the solve on every positive-gain
+    # pair (the path without POT) is used. No POT in either, and no all-pairs shortcut.
     from granfail.ph.distances import _exact_matching, _split
     a, b = consecutive[0][1], consecutive[1][1]
     fa, fb = _split(a, "finite")[0], _split(b, "finite")[0]
-    total, _ = _exact_matching(fa, fb, 2.0, k=k, max_rounds=rounds)
+    total, _ = _exact_matching(fa, fb, 2.0, k=k, max_rounds=rounds, use_pot=False, all_pairs=0)
     assert math.sqrt(total) == pytest.approx(reference_w(a, b), rel=1e-9)

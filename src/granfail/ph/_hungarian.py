@@ -1,0 +1,187 @@
+"""Maximum-gain matching of two diagrams: a primal-dual (Hungarian) method, compiled with numba.
+
+Matching diagram ``a`` (``n`` points) to ``b`` (``m`` points), the diagonal allowed, is a maximum
+weight matching with gain ``g_ij = da_i^q + db_j^q - |a_i - b_j|^q`` per pair (what the pair
+saves over sending both points to the diagonal); only pairs with ``g > 0`` are ever needed. The
+LP dual has ``y_i >= 0``, ``z_j >= 0`` and ``y_i + z_j >= g_ij``; a matching is optimal when its
+pairs are tight (``y_i + z_j = g_ij``) and every unmatched point has dual 0. No diagonal copies
+are needed: "to the diagonal" is a dual reaching 0.
+
+A point that breaks the last condition (unmatched, dual > 0: *deficient*) starts a Dijkstra search
+over alternating paths, in reduced costs ``y + z - g >= 0``; it ends at the nearest unmatched
+point of the other side (augment) or where a dual of the search tree reaches 0 (that point goes
+to the diagonal); the duals then move as in the Hungarian method, keeping feasibility. Each
+search removes one deficient point and makes none, so from any feasible state (cold: ``y =
+da^q``, ``z = db^q``, feasible for every pair; warm: a previous solution) at most ``n + m``
+searches give an optimum on the graph given, with its duals as the proof.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from ._heap import heap_pop, heap_push
+
+
+@nb.njit(cache=True)
+def adjacency(n, src, dst, w):
+    """CSR arrays ``(ptr, idx, w)`` of the edges ``src -> dst`` grouped by ``src`` (``0..n-1``)."""
+    ptr = np.zeros(n + 1, np.int64)
+    for e in range(src.size):
+        ptr[src[e] + 1] += 1
+    for i in range(n):
+        ptr[i + 1] += ptr[i]
+    fill = ptr[:n].copy()
+    idx = np.empty(src.size, np.int64)
+    ww = np.empty(src.size)
+    for e in range(src.size):
+        s = src[e]
+        idx[fill[s]] = dst[e]
+        ww[fill[s]] = w[e]
+        fill[s] += 1
+    return ptr, idx, ww
+
+
+@nb.njit(cache=True)
+def _search(f, ptr, idx, gain, pa, pb, mate_a, mate_b, dist_b, pred_b, done_b, touched_b,
+            tree_a, dist_a, hk, hv):
+    """One Hungarian search from the deficient point ``f`` of side A; returns heap pops.
+
+    Heap values: ``j >= 0`` is point ``j`` of side B reached; ``-(i + 1)`` is the event "the dual
+    of tree point ``i`` of A reaches 0" at its distance plus its dual.
+    """
+    inf = np.inf
+    nt = 0
+    na = 1
+    tree_a[0] = f
+    dist_a[f] = 0.0
+    size = heap_push(hk, hv, 0, pa[f], -(f + 1))
+    for k in range(ptr[f], ptr[f + 1]):
+        j = idx[k]
+        nd = pa[f] + pb[j] - gain[k]
+        if nd < dist_b[j]:
+            if dist_b[j] == inf:
+                touched_b[nt] = j
+                nt += 1
+            dist_b[j] = nd
+            pred_b[j] = f
+            size = heap_push(hk, hv, size, nd, j)
+    pops = 0
+    end_a = -1
+    end_b = -1
+    big_d = 0.0
+    while size > 0:
+        key, code, size = heap_pop(hk, hv, size)
+        pops += 1
+        if code < 0:
+            end_a = -code - 1
+            big_d = key
+            break
+        j = code
+        if done_b[j] or key > dist_b[j]:
+            continue
+        if mate_b[j] < 0:
+            end_b = j
+            big_d = key
+            break
+        done_b[j] = True
+        i = mate_b[j]
+        dist_a[i] = key
+        tree_a[na] = i
+        na += 1
+        size = heap_push(hk, hv, size, key + pa[i], -(i + 1))
+        base = key + pa[i]
+        for k in range(ptr[i], ptr[i + 1]):
+            c = idx[k]
+            if done_b[c]:
+                continue
+            nd = base + pb[c] - gain[k]
+            if nd < dist_b[c]:
+                if dist_b[c] == inf:
+                    touched_b[nt] = c
+                    nt += 1
+                dist_b[c] = nd
+                pred_b[c] = i
+                size = heap_push(hk, hv, size, nd, c)
+    # Dual step: tree points of A down, settled points of B up, by what the search advanced past them.
+    for t in range(na):
+        i = tree_a[t]
+        pa[i] -= big_d - dist_a[i]
+        if pa[i] < 0.0:  # rounding only: a dual event at big_d would have ended the search
+            pa[i] = 0.0
+    for t in range(nt):
+        j = touched_b[t]
+        if done_b[j]:
+            pb[j] += big_d - dist_b[j]
+    # Augment: flip the alternating path back to f from its end.
+    cur = -1
+    if end_b >= 0:
+        cur = end_b
+    elif end_a != f:
+        cur = mate_a[end_a]
+        mate_a[end_a] = -1
+        mate_b[cur] = -1
+    if cur >= 0:
+        while True:
+            i = pred_b[cur]
+            nxt = mate_a[i]
+            mate_a[i] = cur
+            mate_b[cur] = i
+            if i == f:
+                break
+            cur = nxt
+    for t in range(nt):
+        j = touched_b[t]
+        dist_b[j] = inf
+        done_b[j] = False
+        pred_b[j] = -1
+    return pops
+
+
+@nb.njit(cache=True)
+def solve(rptr, ridx, rgain, cptr, cidx, cgain, y, z, mate_r, mate_c, max_pops):
+    """Optimal matching on the graph given, from the feasible state ``(y, z, mate_r, mate_c)``.
+
+    Parameters
+    ----------
+    rptr, ridx, rgain : the edges by row (point of ``a``): CSR arrays, gains ``g > 0``.
+    cptr, cidx, cgain : the same edges by column (point of ``b``).
+    y, z : ndarray
+        Duals, updated in place; on entry ``y_i + z_j >= g_ij`` on every edge, ``y, z >= 0``.
+    mate_r, mate_c : ndarray of int64
+        The matching (``-1``: unmatched), updated in place; on entry its pairs are tight.
+    max_pops : int
+        Work bound in heap pops; past it the solve stops (``ok = False``).
+
+    Returns
+    -------
+    pops : int
+    ok : bool
+        True when the state is optimal on the graph (no deficient point left).
+    """
+    n, m = y.size, z.size
+    big = max(n, m)
+    dist_b = np.full(big, np.inf)
+    pred_b = np.full(big, -1, np.int64)
+    done_b = np.zeros(big, np.bool_)
+    touched_b = np.empty(big, np.int64)
+    tree_a = np.empty(big + 1, np.int64)
+    dist_a = np.empty(big)
+    cap = ridx.size + 2 * big + 1
+    hk = np.empty(cap)
+    hv = np.empty(cap, np.int64)
+    pops = 0
+    for f in range(n):
+        if mate_r[f] < 0 and y[f] > 0.0:
+            pops += _search(f, rptr, ridx, rgain, y, z, mate_r, mate_c, dist_b, pred_b, done_b,
+                            touched_b, tree_a, dist_a, hk, hv)
+            if pops > max_pops:
+                return pops, False
+    for f in range(m):
+        if mate_c[f] < 0 and z[f] > 0.0:
+            pops += _search(f, cptr, cidx, cgain, z, y, mate_c, mate_r, dist_b, pred_b, done_b,
+                            touched_b, tree_a, dist_a, hk, hv)
+            if pops > max_pops:
+                return pops, False
+    return pops, True

@@ -1,0 +1,135 @@
+"""The exact matching (granfail.ph._exact) on inputs chosen to break it, against POT (GUDHI).
+
+Each case runs the solver's own paths with POT switched off: every positive-gain pair (small
+problems), and the sparse path with its certificate (``all_pairs=0``), so that a wrong dual or a
+missed pair shows as a wrong value instead of being hidden by the POT fallback.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from granfail.ph import wasserstein
+from granfail.ph.distances import _exact_matching
+
+CACHE = Path(__file__).resolve().parents[2] / "benchmarks" / "data" / "ph_real_run_diagrams.npz"
+
+
+def pot(a, b, order=2.0):
+    gw = pytest.importorskip("gudhi.wasserstein")
+    pytest.importorskip("ot")
+    return gw.wasserstein_distance(-np.asarray(a), -np.asarray(b), order=order, internal_p=np.inf)
+
+
+def ours_all_paths(a, b, order=2.0):
+    """Values of the all-pairs path, the sparse path, and the public function."""
+    a, b = np.asarray(a, float).reshape(-1, 2), np.asarray(b, float).reshape(-1, 2)
+    out = []
+    for all_pairs in (1 << 40, 0):
+        total, _ = _exact_matching(a, b, order, use_pot=False, all_pairs=all_pairs)
+        out.append(total ** (1.0 / order))
+    out.append(wasserstein(a, b, order=order))
+    return out
+
+
+def assert_exact(a, b, order=2.0, rel=1e-12):
+    ref = pot(a, b, order)
+    for w in ours_all_paths(a, b, order):
+        assert w == pytest.approx(ref, rel=rel, abs=1e-300)
+
+
+def line_diagram(rng, n, off=0.03):
+    """Mostly points on D = 0 (as beta_1 of a contact network), a few off the line."""
+    births = np.sort(10.0 ** rng.uniform(-3, 0.6, n))
+    deaths = np.where(rng.random(n) < off, births * rng.random(n) ** 2, 0.0)
+    return np.stack([births, deaths], 1)
+
+
+def test_empty_and_one_sided():
+    empty = np.zeros((0, 2))
+    a = np.array([[3.0, 1.0], [2.0, 0.0], [1.0, 1.0]])
+    assert wasserstein(empty, empty) == 0.0
+    for w in ours_all_paths(a, empty):
+        assert w == pytest.approx(math.sqrt(1.0 + 1.0), rel=1e-15)
+    for w in ours_all_paths(empty, a):
+        assert w == pytest.approx(math.sqrt(2.0), rel=1e-15)
+    total, match = _exact_matching(a, empty, 2.0)
+    assert sorted(match[:, 0].tolist()) == [0, 1, 2] and np.all(match[:, 1] == -1)
+
+
+def test_identical_diagrams_are_at_distance_zero():
+    rng = np.random.default_rng(3)
+    a = line_diagram(rng, 900)
+    for w in ours_all_paths(a, a):
+        assert w == 0.0
+    dup = np.repeat(a[:50], 4, axis=0)  # every point four times
+    for w in ours_all_paths(dup, dup[::-1]):
+        assert w == 0.0
+
+
+def test_points_on_the_diagonal():
+    rng = np.random.default_rng(5)
+    b = rng.uniform(0, 5, 300)
+    a = np.stack([b, b], 1)  # all on the diagonal: cost 0 to it
+    c = line_diagram(rng, 250)
+    c[:40, 1] = c[:40, 0]
+    assert_exact(a, c)
+    assert_exact(c, a)
+    for w in ours_all_paths(a, a[::-1] * 1.5):
+        assert w == 0.0
+
+
+@pytest.mark.parametrize("order", [1.0, 2.0, 3.0])
+def test_many_ties_on_a_grid(order):
+    # Integer coordinates: many equal distances, equal gains, degenerate duals.
+    rng = np.random.default_rng(int(order))
+    def grid(n):
+        b = rng.integers(1, 40, n).astype(float)
+        d = np.where(rng.random(n) < 0.7, 0.0, np.floor(b * rng.random(n)))
+        return np.stack([b, d], 1)
+    a, b = grid(700), grid(650)
+    assert_exact(a, b, order)
+
+
+def test_all_points_moved_far():
+    # Every point moved: births scaled by 1.4 and jittered, a tenth of the points replaced.
+    rng = np.random.default_rng(9)
+    a = line_diagram(rng, 1500)
+    b = a * np.array([1.4, 1.0]) * (1 + 0.05 * rng.standard_normal((1500, 1)))
+    b[b[:, 1] > b[:, 0], 1] = 0.0
+    b[::10] = line_diagram(rng, 150)
+    assert_exact(a, b)
+
+
+def test_drifting_line_with_off_line_points():
+    # The structure of consecutive snapshots: the line points' births drift by a common factor.
+    rng = np.random.default_rng(11)
+    a = line_diagram(rng, 1200, off=0.05)
+    b = a * 1.03
+    b[:, 0] += 1e-4 * rng.standard_normal(1200)
+    b = b[rng.permutation(1200)[:1150]]
+    for order in (1.0, 2.0):
+        assert_exact(a, b, order)
+
+
+@pytest.fixture(scope="module")
+def dg():
+    if not CACHE.exists():
+        pytest.skip(f"{CACHE} is missing")
+    with np.load(CACHE) as z:
+        return {k: z[k] for k in z.files}
+
+
+@pytest.mark.parametrize("k", [4, 21])
+def test_whole_bed_beta1_sparse_path_is_exact(dg, k):
+    # The large real case, through the sparse path and its certificate alone (no POT).
+    a, b = dg[f"s{k}_whole_d1"], dg[f"s{k + 1}_whole_d1"]
+    assert len(a) > 2000
+    total, match = _exact_matching(a, b, 2.0, use_pot=False)
+    assert math.sqrt(total) == pytest.approx(pot(a, b), rel=1e-12)
+    assert sorted(match[match[:, 0] >= 0, 0].tolist()) == list(range(len(a)))
+    assert sorted(match[match[:, 1] >= 0, 1].tolist()) == list(range(len(b)))
