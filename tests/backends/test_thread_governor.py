@@ -45,7 +45,7 @@ def test_a_busy_machine_falls_back_to_one_thread_and_probing_costs_under_one_per
     assert g.current == 1 and g.switches == 1
     spent = _drive(g, clock, busy, 3600.0)
     assert g.current == 1
-    # Each losing probe doubles the wait: 20 steps at 3e-2 s every 5, 10, ..., 300 s.
+    # Each losing probe doubles the wait: a few steps at 3e-2 s every 5, 10, ..., 300 s.
     assert spent[2] / (spent[1] + spent[2]) < 0.01
     assert g._interval == MAX_PROBE_INTERVAL_S
 
@@ -71,6 +71,10 @@ def test_a_machine_that_gets_busy_is_noticed_at_once_and_a_quiet_one_again_by_th
     assert g.plan(1000) == (1, PROBE_STEPS)
     _drive(g, clock, {1: 3e-4, 2: 3e-2}, 5.0)
     assert g.current == 1
+    # On one thread a slow chunk (the machine busier still) does not bring a probe forward.
+    nxt = g._next_probe
+    g.record(1, 1000, 1000 * 3e-3)  # ten times its best
+    assert g.current == 1 and g._next_probe == nxt
     # Quiet again: the next probe of two threads wins (within the back-off interval).
     _drive(g, clock, {1: 3e-4, 2: 1.7e-4}, 2 * FIRST_PROBE_INTERVAL_S + 1.0)
     assert g.current == 2 and g.switches == 2
@@ -81,7 +85,7 @@ def test_chunks_cut_short_by_a_rebuild_are_not_timed():
     g = ThreadGovernor(2, clock=clock)
     g.record(*g.plan(1000), 1.0)  # the untimed warm-up chunk
     threads, steps = g.plan(1000)
-    g.record(threads, 3, 100.0)  # 3 steps in 100 s: would read as a catastrophe
+    g.record(threads, 1, 100.0)  # 1 step in 100 s: would read as a catastrophe
     assert g.plan(1000) == (2, PROBE_STEPS)  # still measuring the asked count
     with pytest.raises(ValueError, match="more than one thread"):
         ThreadGovernor(1)
@@ -135,7 +139,9 @@ def _timed(sim, steps: int) -> float:
 def test_two_threads_on_a_machine_kept_busy_cost_about_what_one_thread_costs():
     # Every core kept busy by a spinning process: two spinning OpenMP threads then wait for each
     # other's time slices (100x slower than one thread on the 2,400-bead column, measured); with
-    # the fallback the run must cost about what one thread costs under the same load.
+    # the fallback the run must cost about what one thread costs under the same load (plus its
+    # first probe of two threads: a few steps, each of whose parallel regions may wait a time
+    # slice).
     if numba_simulator.numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("one core")
     scene = small_column(n_side=6, layers=4, seed=2)
@@ -149,8 +155,8 @@ def test_two_threads_on_a_machine_kept_busy_cost_about_what_one_thread_costs():
         h.start()
     try:
         time.sleep(0.5)
-        t_two = _timed(two, 3000)
-        t_one = _timed(one, 3000)
+        t_two = _timed(two, 12000)
+        t_one = _timed(one, 12000)
     finally:
         stop.set()
         for h in hogs:

@@ -28,20 +28,22 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial import cKDTree
-
 from ._align import align_line
 from ._certify import gain_violations_bucketed
 from ._dense import MAX_DENSE_ENTRIES, pot_available, pot_matching
 from ._hungarian import adjacency, solve
-from ._knn import merge_knn_pairs
+from ._knn import knn_linf, merge_knn_pairs
 from ._line_duals import line_duals, make_feasible
 from ._pairs import all_gain_pairs, pair_gains
+from ._small import small_matching
 
 #: Largest n * m solved on every positive-gain pair (no candidates, no certificate).
-ALL_PAIRS = 150_000
+ALL_PAIRS = 40_000
 #: Fast-path work bound, heap pops per entry of the dense (n + 1) x (m + 1) problem.
 POP_BUDGET = 0.1
+#: What one certificate is charged against the bound, in pops per point (its scan costs about
+#: this many pops' time on the real-run diagrams).
+CERT_POPS = 2
 #: Largest alignment table (cells) of the points on D = 0 (one byte each).
 MAX_ALIGN_CELLS = 50_000_000
 #: Fewest points on D = 0 (each side) for the line warm start; below, its set-up costs more than it saves.
@@ -61,12 +63,7 @@ def _unique_pairs(ia: np.ndarray, ib: np.ndarray, m: int) -> tuple[np.ndarray, n
 
 def _knn_pairs(a, b, da, db, q, k):
     """The ``k`` nearest partners of each point in the other diagram (both ways), if they pass the gain test."""
-    idx = []
-    for x, y in ((a, b), (b, a)):
-        kk = min(k, y.shape[0])
-        _, ix = cKDTree(y).query(x, k=kk, p=np.inf)
-        idx.append(np.ascontiguousarray(ix.reshape(x.shape[0], kk), dtype=np.int64))
-    return merge_knn_pairs(a, b, da, db, float(q), idx[0], idx[1])
+    return merge_knn_pairs(a, b, da, db, float(q), knn_linf(a, b, k), knn_linf(b, a, k))
 
 
 def _line_alignment(a, b, q, width):
@@ -115,9 +112,10 @@ def _warm_start(a, b, da_q, db_q, q, ia, ib, g, line):
     return ly, lz, mr, mc
 
 
-def exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_rounds: int = 6,
+def exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_rounds: int = 64,
                    line_width: int = 4, use_pot: bool = True,
-                   all_pairs: int = ALL_PAIRS) -> tuple[float, np.ndarray]:
+                   all_pairs: int = ALL_PAIRS, info: dict | None = None,
+                   want_match: bool = True) -> tuple[float, np.ndarray | None]:
     """Optimal total cost ``sum cost^q`` and the matching (rows ``[ia, ib]``, -1 = diagonal).
 
     Parameters
@@ -134,15 +132,29 @@ def exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_round
         False never calls POT (tests of the solver itself).
     all_pairs : int
         Largest ``n * m`` solved on every positive-gain pair.
+    info : dict, optional
+        Filled with how the result was proven: ``path`` (``"all_pairs"``, ``"certified"``,
+        ``"pot"`` or ``"complete"``), ``rounds`` (certificates) and ``pops`` (heap pops).
+    want_match : bool
+        False returns None for the matching (saves its assembly on small problems).
 
     Returns
     -------
     total : float
-    match : ndarray of int64, shape (K, 2)
+    match : ndarray of int64, shape (K, 2), or None
     """
     # Contiguous float64 arrays: one compiled specialisation of each kernel.
     a, b, q = np.ascontiguousarray(a, np.float64), np.ascontiguousarray(b, np.float64), float(q)
     n, m = a.shape[0], b.shape[0]
+    if info is None:
+        info = {}
+    info.update(path="all_pairs", rounds=0, pops=0)
+    if n and m and n * m <= all_pairs and min(np.count_nonzero(a[:, 1] == 0.0),
+                                              np.count_nonzero(b[:, 1] == 0.0)) < MIN_LINE:
+        # No line warm start possible: the whole solve in one compiled call (its Python set-up
+        # was most of the time at these sizes).
+        total, mate_r = small_matching(a, b, q)
+        return total, (_match(n, m, mate_r) if want_match else None)
     da = 0.5 * np.abs(a[:, 0] - a[:, 1])
     db = 0.5 * np.abs(b[:, 0] - b[:, 1])
     if n == 0 or m == 0:
@@ -152,7 +164,7 @@ def exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_round
         ia, ib, g = all_gain_pairs(a, b, da_q, db_q, q)
         y, z, mate_r, mate_c = _warm_start(a, b, da_q, db_q, q, ia, ib, g, _line_alignment(a, b, q, 0))
         make_feasible(ia, ib, g, y, z, mate_r, mate_c)
-        _solve(n, m, ia, ib, g, y, z, mate_r, mate_c, _NO_BOUND)
+        info["pops"] = _solve(n, m, ia, ib, g, y, z, mate_r, mate_c, _NO_BOUND)[0]
         return _total(a, b, da, db, q, mate_r)
     dense_ok = use_pot and (n + 1) * (m + 1) <= MAX_DENSE_ENTRIES and pot_available()
     budget = int(POP_BUDGET * (n + 1) * (m + 1)) + 10 * (n + m) if dense_ok else _NO_BOUND
@@ -169,20 +181,25 @@ def exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_round
     for _ in range(max_rounds):
         pops, ok = _solve(n, m, ia, ib, g, y, z, mate_r, mate_c, budget)
         budget -= pops
+        info["pops"] += pops
         if not ok:
             break
         vi, vj = gain_violations_bucketed(a, b, da_q, db_q, q, y, -z, tol, PER_ROW, 16)
+        info["rounds"] += 1
         if vi.size == 0:
+            info["path"] = "certified"
             return _total(a, b, da, db, q, mate_r)
-        budget -= vi.size
+        budget -= vi.size + CERT_POPS * (n + m)
         gv = pair_gains(a, b, da_q, db_q, q, vi, vj)
         make_feasible(vi, vj, gv, y, z, mate_r, mate_c)
         ia, ib, g = np.concatenate([ia, vi]), np.concatenate([ib, vj]), np.concatenate([g, gv])
     if dense_ok:
         col = pot_matching(a, b, q)
         if col is not None:
+            info["path"] = "pot"
             return _total(a, b, da, db, q, np.where(col < m, col, -1))
     # No POT (or it gave up): every positive-gain pair, no bound (the graph is complete).
+    info["path"] = "complete"
     ia, ib, g = all_gain_pairs(a, b, da_q, db_q, q)
     make_feasible(ia, ib, g, y, z, mate_r, mate_c)
     _solve(n, m, ia, ib, g, y, z, mate_r, mate_c, _NO_BOUND)
@@ -196,18 +213,26 @@ def _solve(n, m, ia, ib, g, y, z, mate_r, mate_c, budget):
     return solve(rptr, ridx, rg, cptr, cidx, cg, y, z, mate_r, mate_c, budget)
 
 
+def _match(n, m, mate_r):
+    """The matching of ``mate_r`` as rows ``[ia, ib]`` (-1 = diagonal)."""
+    ra = np.arange(n)
+    to_b = mate_r >= 0
+    a_diag = ra[~to_b]
+    free_b = np.ones(m, bool)
+    free_b[mate_r[to_b]] = False
+    b_diag = np.flatnonzero(free_b)
+    return np.concatenate([np.stack([ra[to_b], mate_r[to_b]], 1),
+                           np.stack([a_diag, np.full(a_diag.size, -1)], 1),
+                           np.stack([np.full(b_diag.size, -1), b_diag], 1)]).astype(np.int64)
+
+
 def _total(a, b, da, db, q, mate_r):
     """Cost ``sum cost^q`` (summed again from the coordinates) and the matching of ``mate_r``."""
     n, m = a.shape[0], b.shape[0]
-    ra = np.arange(n)
     to_b = mate_r >= 0
-    matched = np.stack([ra[to_b], mate_r[to_b]], axis=1)
-    pair_cost = np.max(np.abs(a[matched[:, 0]] - b[matched[:, 1]]), axis=1) ** q
-    a_diag = ra[~to_b]
+    rows, cols = np.flatnonzero(to_b), mate_r[to_b]
+    pair_cost = np.max(np.abs(a[rows] - b[cols]), axis=1) ** q
     free_b = np.ones(m, bool)
-    free_b[matched[:, 1]] = False
-    b_diag = np.flatnonzero(free_b)
-    total = math.fsum(np.concatenate([pair_cost, da[a_diag] ** q, db[b_diag] ** q]))
-    match = np.concatenate([matched, np.stack([a_diag, np.full(a_diag.size, -1)], 1),
-                            np.stack([np.full(b_diag.size, -1), b_diag], 1)]).astype(np.int64)
-    return total, match
+    free_b[cols] = False
+    total = math.fsum(np.concatenate([pair_cost, da[~to_b] ** q, db[free_b] ** q]))
+    return total, _match(n, m, mate_r)

@@ -53,3 +53,65 @@ def merge_knn_pairs(a, b, da, db, q, idx_ab, idx_ba):
                 out_j[k] = j
                 k += 1
     return out_i[:k], out_j[:k]
+
+
+@nb.njit(cache=True)
+def knn_linf(x, y, k):
+    """Indices of the ``k`` nearest points of ``y`` (L-infinity) to each point of ``x``.
+
+    A sweep along the births: ``y`` sorted by birth, two pointers leave the position of ``x_i``
+    and stop once the birth gap alone exceeds the ``k``-th best distance. Diagram points crowd
+    the line ``D = 0``, where this takes about ``k`` steps each side (cheaper than a k-d tree's
+    build and queries at these sizes). Ties are broken arbitrarily: the pairs are candidates
+    only, optimality is proven elsewhere.
+
+    Returns
+    -------
+    ndarray of int64, shape (len(x), min(k, len(y)))
+    """
+    n, m = x.shape[0], y.shape[0]
+    kk = min(k, m)
+    order = np.argsort(y[:, 0])
+    yb = np.empty(m)
+    yd = np.empty(m)
+    for r in range(m):
+        yb[r] = y[order[r], 0]
+        yd[r] = y[order[r], 1]
+    out = np.empty((n, kk), np.int64)
+    best = np.empty(kk)
+    best_r = np.empty(kk, np.int64)
+    for i in range(n):
+        xb, xd = x[i, 0], x[i, 1]
+        cnt = 0
+        hi = np.searchsorted(yb, xb)
+        lo = hi - 1
+        while lo >= 0 or hi < m:
+            # The nearer side in birth goes next; stop when neither can beat the k-th best.
+            gl = xb - yb[lo] if lo >= 0 else np.inf
+            gh = yb[hi] - xb if hi < m else np.inf
+            if gl <= gh:
+                r, gap = lo, gl
+                lo -= 1
+            else:
+                r, gap = hi, gh
+                hi += 1
+            if cnt == kk and gap >= best[kk - 1]:
+                break
+            dd = abs(xd - yd[r])
+            d = gap if gap > dd else dd
+            if cnt < kk:
+                u = cnt
+                cnt += 1
+            elif d < best[kk - 1]:
+                u = kk - 1
+            else:
+                continue
+            while u > 0 and best[u - 1] > d:
+                best[u] = best[u - 1]
+                best_r[u] = best_r[u - 1]
+                u -= 1
+            best[u] = d
+            best_r[u] = r
+        for t in range(kk):
+            out[i, t] = order[best_r[t]]
+    return out

@@ -18,34 +18,47 @@ def _dq(d, q):
 
 
 @nb.njit(cache=True)
+def _grow(x, cap):
+    y = np.empty(cap, x.dtype)
+    y[:x.size] = x
+    return y
+
+
+@nb.njit(cache=True)
 def all_gain_pairs(a, b, da_q, db_q, q):
     """Every pair ``(i, j)`` with a positive gain, and the gains (``(ia, ib, g)``, by row)."""
     n, m = a.shape[0], b.shape[0]
-    cap = 1024
+    square = q == 2.0
+    b0 = b[:, 0].copy()
+    b1 = b[:, 1].copy()
+    cap = max(1024, 4 * (n + m))
     ia = np.empty(cap, np.int64)
     ib = np.empty(cap, np.int64)
     g = np.empty(cap)
+    row_j = np.empty(m, np.int64)
+    row_g = np.empty(m)
     k = 0
     for i in range(n):
         a0, a1, dai = a[i, 0], a[i, 1], da_q[i]
+        # A branch-free inner loop into a row buffer, growth checked once per row: several
+        # times faster than testing capacity per pair.
+        c = 0
         for j in range(m):
-            d0 = abs(a0 - b[j, 0])
-            d1 = abs(a1 - b[j, 1])
-            w = dai + db_q[j] - _dq(d0 if d0 > d1 else d1, q)
-            if w > 0.0:
-                if k == cap:
-                    cap *= 2
-                    ia2 = np.empty(cap, np.int64)
-                    ib2 = np.empty(cap, np.int64)
-                    g2 = np.empty(cap)
-                    ia2[:k] = ia[:k]
-                    ib2[:k] = ib[:k]
-                    g2[:k] = g[:k]
-                    ia, ib, g = ia2, ib2, g2
-                ia[k] = i
-                ib[k] = j
-                g[k] = w
-                k += 1
+            d0 = abs(a0 - b0[j])
+            d1 = abs(a1 - b1[j])
+            d = d0 if d0 > d1 else d1
+            w = dai + db_q[j] - (d * d if square else d**q)
+            row_j[c] = j
+            row_g[c] = w
+            c += 1 if w > 0.0 else 0
+        if k + c > cap:
+            cap = max(2 * cap, k + c)
+            ia, ib, g = _grow(ia, cap), _grow(ib, cap), _grow(g, cap)
+        for t in range(c):
+            ia[k] = i
+            ib[k] = row_j[t]
+            g[k] = row_g[t]
+            k += 1
     return ia[:k], ib[:k], g[:k]
 
 

@@ -24,11 +24,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import maximum_bipartite_matching
-from scipy.spatial import cKDTree
-
 from ..errors import ConfigError
+from ._bottleneck import bottleneck_finite
 from ._exact import exact_matching as _exact_matching
 from .diagram import PersistenceDiagram
 
@@ -48,6 +45,8 @@ def _split(diagram, essential: str) -> tuple[np.ndarray, np.ndarray]:
             p = p.reshape(0, 2)
         if p.ndim != 2 or p.shape[1] != 2:
             raise ConfigError(f"a diagram array must have shape (P, 2); got {p.shape}")
+        if essential == "finite" and np.isfinite(p).all():
+            return p, np.zeros(0)  # the common case, without the per-column checks below
         b, d = p[:, 0], p[:, 1]
         ess = np.isposinf(d)
         if np.any(np.isnan(p)) or np.any(~np.isfinite(b)) or np.any(np.isneginf(d)):
@@ -64,28 +63,6 @@ def _check_order(order: float) -> float:
         raise ConfigError(f"order = {order!r}; the Wasserstein degree must be finite and >= 1 "
                           "(use bottleneck() for the infinite degree)")
     return q
-
-
-def _candidates(a: np.ndarray, b: np.ndarray, da: np.ndarray, db: np.ndarray, q: float | None):
-    """Candidate pairs (ia, ib, dist) that can appear in an optimal matching.
-
-    For degree ``q``: ``dist^q <= da^q + db^q``; for the bottleneck (``q=None``):
-    ``dist <= max(da, db)``.
-    """
-    if a.shape[0] == 0 or b.shape[0] == 0:
-        e = np.zeros(0, np.int64)
-        return e, e.copy(), np.zeros(0)
-    dbmax = float(db.max())
-    # A ball that holds every partner passing the test, then the exact test per pair.
-    radius = (da**q + dbmax**q) ** (1.0 / q) if q is not None else np.maximum(da, dbmax)
-    tree = cKDTree(b)
-    lists = tree.query_ball_point(a, radius * (1.0 + 1e-12), p=np.inf, return_sorted=False)
-    counts = np.fromiter((len(x) for x in lists), dtype=np.int64, count=len(lists))
-    ia = np.repeat(np.arange(a.shape[0]), counts)
-    ib = np.fromiter((k for x in lists for k in x), dtype=np.int64, count=int(counts.sum()))
-    dist = np.max(np.abs(a[ia] - b[ib]), axis=1)
-    keep = dist**q <= da[ia]**q + db[ib]**q if q is not None else dist <= np.maximum(da[ia], db[ib])
-    return ia[keep], ib[keep], dist[keep]
 
 
 def _essential_part(ea: np.ndarray, eb: np.ndarray, q: float | None) -> float:
@@ -143,7 +120,7 @@ def wasserstein(a, b, order: float = 2.0, *, essential: str = "finite", method: 
             return math.inf
         w = float(hera_wasserstein(fa, fb, order=q, internal_p=np.inf, delta=delta))
         return (w**q + ess) ** (1.0 / q)
-    total, match = _exact_matching(fa, fb, q)
+    total, match = _exact_matching(fa, fb, q, want_match=matching)
     value = math.inf if math.isinf(ess) else (total + ess) ** (1.0 / q)
     return (value, match) if matching else value
 
@@ -151,9 +128,10 @@ def wasserstein(a, b, order: float = 2.0, *, essential: str = "finite", method: 
 def bottleneck(a, b, *, essential: str = "finite") -> float:
     """Exact bottleneck distance (L-infinity ground metric, diagonal allowed).
 
-    Binary search over the candidate values (pair distances passing ``|a - b| <= max(delta_a,
-    delta_b)`` and distances to the diagonal) with a perfect-matching test (Hopcroft-Karp) on the
-    sparse graph of the module docstring.
+    The least ``t`` at which the points farther than ``t`` from the diagonal can all be matched
+    within ``t``: a lower bound from nearest neighbours, doubling, then a binary search over the
+    pair and diagonal distances in between, each step two maximum matchings on the pairs within
+    ``t`` (:mod:`granfail.ph._bottleneck`).
 
     Parameters
     ----------
@@ -174,23 +152,4 @@ def bottleneck(a, b, *, essential: str = "finite") -> float:
     db = 0.5 * np.abs(fb[:, 0] - fb[:, 1])
     if n == 0 or m == 0:
         return max(float(np.concatenate([da, db, [0.0]]).max()), ess)
-    ia, ib, dist = _candidates(fa, fb, da, db, None)
-    values = np.unique(np.concatenate([dist, da, db]))
-    rows = np.concatenate([ia, np.arange(n), n + np.arange(m), n + ib])
-    cols = np.concatenate([ib, m + np.arange(n), np.arange(m), m + ia])
-    edge_value = np.concatenate([dist, da, db, dist])
-
-    def feasible(t: float) -> bool:
-        keep = edge_value <= t
-        g = coo_matrix((np.ones(int(keep.sum()), np.int8), (rows[keep], cols[keep])),
-                       shape=(n + m, n + m)).tocsr()
-        return bool(np.all(maximum_bipartite_matching(g, perm_type="column") >= 0))
-
-    lo, hi = 0, values.size - 1  # all points to the diagonal is feasible at values.max()
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if feasible(values[mid]):
-            hi = mid
-        else:
-            lo = mid + 1
-    return max(float(values[lo]), ess)
+    return max(float(bottleneck_finite(np.ascontiguousarray(fa), np.ascontiguousarray(fb))), ess)

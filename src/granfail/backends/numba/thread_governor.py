@@ -12,7 +12,8 @@ every chunk of steps, and now and then runs a short chunk with the other thread 
 results do not depend on the thread count (the engine sums every force in the same order for any
 thread count), so switching costs nothing but the probe. A probe that loses doubles the wait
 before the next one, so a long run on a busy machine spends well under one per cent of its time
-probing; a chunk that suddenly runs much slower than before asks for a probe at once.
+probing; a chunk with several threads that suddenly runs much slower than before asks for a
+probe of one thread at once.
 """
 
 from __future__ import annotations
@@ -20,11 +21,14 @@ from __future__ import annotations
 import time
 from typing import Callable
 
-#: Steps of a probe chunk: long enough to time (tens of microseconds per step on one thread),
-#: short enough that a probe with spinning threads on a busy machine costs well under a second.
-PROBE_STEPS = 20
+#: Steps of a probe chunk: long enough to time (a step of the 2,500-bead column takes 0.1-0.7 ms), short
+#: enough that a probe with spinning threads on a busy machine costs well under a second (each
+#: of a step's four parallel regions can wait a scheduler time slice there, milliseconds).
+PROBE_STEPS = 4
+#: The first chunk (untimed: first touches of the engine's scratch memory).
+WARMUP_STEPS = 1
 #: A chunk cut shorter than this (by a neighbour-list rebuild) is not timed.
-MIN_TIMED_STEPS = 10
+MIN_TIMED_STEPS = 2
 #: Wait (wall seconds) before the first probe of the other count after a switch or a won probe;
 #: it doubles each time a probe loses, up to ``MAX_PROBE_INTERVAL_S``.
 FIRST_PROBE_INTERVAL_S = 5.0
@@ -71,9 +75,11 @@ class ThreadGovernor:
 
     def plan(self, steps: int) -> tuple[int, int]:
         """The thread count and the number of steps (at most ``steps``) of the next chunk."""
-        if not self._warm or self.current not in self._per_step:
-            # First a short chunk that starts the thread pool (not timed), then a short timed
-            # one: on a busy machine a full chunk with spinning threads could take a minute.
+        if not self._warm:
+            return self.current, min(steps, WARMUP_STEPS)
+        if self.current not in self._per_step:
+            # a short timed chunk first: on a busy machine a full chunk with spinning threads
+            # could take a minute
             return self.current, min(steps, PROBE_STEPS)
         if self._clock() >= self._next_probe:
             self._probing = self.other
@@ -102,5 +108,8 @@ class ThreadGovernor:
             else:
                 self._interval = min(2.0 * self._interval, MAX_PROBE_INTERVAL_S)
             self._next_probe = now + self._interval
-        elif threads == self.current and best is not None and per_step > SLOWDOWN_ALARM * best:
-            self._next_probe = now  # the machine got busier: look at the other count now
+        elif (threads == self.current == self.asked and best is not None
+              and per_step > SLOWDOWN_ALARM * best):
+            # The machine got busier: try one thread now. Not the other way round: a probe of
+            # several threads is what costs on a busy machine, so it waits for its schedule.
+            self._next_probe = now
