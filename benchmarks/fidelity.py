@@ -132,24 +132,29 @@ def _fmt(x: float) -> str:
 
 
 def pack(prep: str, youngs: float, seed: int, dt: float | None = None, group: str = "packing",
-         pull_dt: float | None = None, backend: str = "numba") -> Variant:
-    """A full run at ``PACK_RATE`` (its time step: ``dt`` or the Rayleigh-scaled default; the
-    pull's: ``pull_dt``, default the same) on ``backend`` (name suffix ``_lig`` for LIGGGHTS)."""
+         pull_dt: float | None = None, backend: str = "numba", rate: float = PACK_RATE) -> Variant:
+    """A full run (its time step: ``dt`` or the Rayleigh-scaled default; the pull's: ``pull_dt``,
+    default the same) on ``backend`` (name suffix ``_lig`` for LIGGGHTS), pulled at ``rate``
+    (default :data:`PACK_RATE`; another rate is in the name)."""
     dt = dt if dt is not None else FULL_DT / math.sqrt(youngs)
-    name = (f"pack_{prep}_Y{_fmt(youngs)}_dt{_fmt(dt)}" + (f"_pdt{_fmt(pull_dt)}" if pull_dt else "") + f"_s{seed}"
-            + ("_lig" if backend == "liggghts" else ""))
-    over = {**PREPS[prep], **COMMON, "scene.youngs_scale": youngs, "simulation.dt": dt, "pull.rate": PACK_RATE,
+    name = (f"pack_{prep}_Y{_fmt(youngs)}_dt{_fmt(dt)}" + (f"_pdt{_fmt(pull_dt)}" if pull_dt else "")
+            + (f"_r{_fmt(rate)}" if rate != PACK_RATE else "") + f"_s{seed}" + ("_lig" if backend == "liggghts" else ""))
+    over = {**PREPS[prep], **COMMON, "scene.youngs_scale": youngs, "simulation.dt": dt, "pull.rate": rate,
             "seed": seed}
     if pull_dt:
         over["simulation.pull_dt"] = pull_dt
-    return Variant(name, group, prep, youngs, seed, pull_dt or dt, PACK_RATE, None, over, backend=backend, pour_dt=dt)
+    return Variant(name, group, prep, youngs, seed, pull_dt or dt, rate, None, over, backend=backend, pour_dt=dt)
 
 
 def study_preset_run(seed: int) -> Variant:
     """``granfail run --preset study`` itself (output settings of :data:`COMMON` aside, which
-    change no result), named as the reference-preset run of the same settings it equals
-    (``pack(REFERENCE_PREP, 1.0, seed, dt=1e-6, pull_dt=2e-6)``; a test keeps the two equal)."""
-    same = pack(REFERENCE_PREP, 1.0, seed, dt=1e-6, pull_dt=2e-6, group="study_candidate")
+    change no result), named as the reference-preset run of the same settings it equals (a
+    test keeps the two equal)."""
+    from granfail import config
+
+    cfg = config.build(preset="study")
+    same = pack(REFERENCE_PREP, cfg["scene"]["youngs_scale"], seed, dt=cfg["simulation"]["dt"],
+                pull_dt=cfg["simulation"]["pull_dt"], group="study_candidate", rate=cfg["pull"]["rate"])
     return replace(same, overrides={**COMMON, "seed": seed}, preset="study")
 
 

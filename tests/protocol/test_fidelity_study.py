@@ -66,20 +66,25 @@ def test_command_line_refuses_bad_jobs(bad, capsys):
 
 
 def test_the_study_preset_is_the_measured_study_candidate():
-    # The study preset's deviation is measured by the fidelity runs of group "study_candidate",
-    # which run the reference preset with overrides: the two must be the same physics, key for key
-    # (output, threads and how far the intruder is followed after escape aside).
+    # The study preset's deviation is measured by fidelity runs of the same settings made from the
+    # reference preset with overrides (group "study_candidate"): the two must be the same
+    # physics, key for key (output, threads and how far the intruder is followed after escape
+    # aside).
     from granfail import config
 
-    cand = next(v for v in fidelity.plan() if v.group == "study_candidate" and v.preset == "reference")
-    measured = config.build(preset="reference", overrides=cand.overrides)
-    preset = config.build(preset="study", overrides={"seed": cand.seed})
-    # and the fidelity runs of the preset itself differ from it in output settings only
-    own = next(v for v in fidelity.plan() if v.group == "study_candidate" and v.preset == "study")
-    assert own.name == fidelity.pack(fidelity.REFERENCE_PREP, 1.0, own.seed, dt=1e-6, pull_dt=2e-6).name
-    assert all(k.startswith(("output.", "simulation.threads", "pull.out_rise")) or k == "seed" for k in own.overrides)
+    preset = config.build(preset="study", overrides={"seed": 0})
+    twin = fidelity.pack(fidelity.REFERENCE_PREP, preset["scene"]["youngs_scale"], 0, dt=preset["simulation"]["dt"],
+                         pull_dt=preset["simulation"]["pull_dt"], rate=preset["pull"]["rate"])
+    measured = config.build(preset="reference", overrides=twin.overrides)
     ignore = ("output.", "simulation.threads", "pull.out_rise")
     keys = [k for k in config.all_keys() if not k.startswith(ignore)]
     differ = [(k, config.get(measured, k), config.get(preset, k)) for k in keys
               if config.get(measured, k) != config.get(preset, k)]
     assert not differ
+    # the fidelity runs of the preset itself differ from it in output settings only, under the
+    # name of their reference-preset twin
+    own = [v for v in fidelity.plan() if v.group == "study_candidate" and v.preset == "study"]
+    assert own and all(v.name == fidelity.pack(fidelity.REFERENCE_PREP, 1.0, v.seed, dt=twin.pour_dt, pull_dt=twin.dt,
+                                               rate=twin.pull_rate).name for v in own)
+    assert all(k.startswith(("output.", "simulation.threads", "pull.out_rise")) or k == "seed"
+               for v in own for k in v.overrides)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ._heap import heap_pop, heap_push
+from ._heap import iheap_pop, iheap_update
 
 
 @nb.njit(cache=True)
@@ -45,18 +45,20 @@ def adjacency(n, src, dst, w):
 
 @nb.njit(cache=True)
 def _search(f, ptr, idx, gain, pa, pb, mate_a, mate_b, dist_b, pred_b, done_b, touched_b,
-            tree_a, dist_a, hk, hv):
+            tree_a, dist_a, hk, hv, pos):
     """One Hungarian search from the deficient point ``f`` of side A; returns heap pops.
 
-    Heap values: ``j >= 0`` is point ``j`` of side B reached; ``-(i + 1)`` is the event "the dual
-    of tree point ``i`` of A reaches 0" at its distance plus its dual.
+    Heap values (an indexed heap, ``pos`` their slots): ``j < big`` is point ``j`` of side B
+    reached; ``big + i`` is the event "the dual of tree point ``i`` of A reaches 0" at its
+    distance plus its dual.
     """
+    big = pos.size // 2
     inf = np.inf
     nt = 0
     na = 1
     tree_a[0] = f
     dist_a[f] = 0.0
-    size = heap_push(hk, hv, 0, pa[f], -(f + 1))
+    size = iheap_update(hk, hv, pos, 0, pa[f], big + f)
     for k in range(ptr[f], ptr[f + 1]):
         j = idx[k]
         nd = pa[f] + pb[j] - gain[k]
@@ -66,16 +68,16 @@ def _search(f, ptr, idx, gain, pa, pb, mate_a, mate_b, dist_b, pred_b, done_b, t
                 nt += 1
             dist_b[j] = nd
             pred_b[j] = f
-            size = heap_push(hk, hv, size, nd, j)
+            size = iheap_update(hk, hv, pos, size, nd, j)
     pops = 0
     end_a = -1
     end_b = -1
     big_d = 0.0
     while size > 0:
-        key, code, size = heap_pop(hk, hv, size)
+        key, code, size = iheap_pop(hk, hv, pos, size)
         pops += 1
-        if code < 0:
-            end_a = -code - 1
+        if code >= big:
+            end_a = code - big
             big_d = key
             break
         j = code
@@ -90,7 +92,7 @@ def _search(f, ptr, idx, gain, pa, pb, mate_a, mate_b, dist_b, pred_b, done_b, t
         dist_a[i] = key
         tree_a[na] = i
         na += 1
-        size = heap_push(hk, hv, size, key + pa[i], -(i + 1))
+        size = iheap_update(hk, hv, pos, size, key + pa[i], big + i)
         base = key + pa[i]
         for k in range(ptr[i], ptr[i + 1]):
             c = idx[k]
@@ -103,7 +105,9 @@ def _search(f, ptr, idx, gain, pa, pb, mate_a, mate_b, dist_b, pred_b, done_b, t
                     nt += 1
                 dist_b[c] = nd
                 pred_b[c] = i
-                size = heap_push(hk, hv, size, nd, c)
+                size = iheap_update(hk, hv, pos, size, nd, c)
+    for t in range(size):  # what is left in the heap: its slots cleared for the next search
+        pos[hv[t]] = -1
     # Dual step: tree points of A down, settled points of B up, by what the search advanced past them.
     for t in range(na):
         i = tree_a[t]
@@ -168,20 +172,20 @@ def solve(rptr, ridx, rgain, cptr, cidx, cgain, y, z, mate_r, mate_c, max_pops):
     touched_b = np.empty(big, np.int64)
     tree_a = np.empty(big + 1, np.int64)
     dist_a = np.empty(big)
-    cap = ridx.size + 2 * big + 1
-    hk = np.empty(cap)
-    hv = np.empty(cap, np.int64)
+    hk = np.empty(2 * big)
+    hv = np.empty(2 * big, np.int64)
+    pos = np.full(2 * big, -1, np.int64)
     pops = 0
     for f in range(n):
         if mate_r[f] < 0 and y[f] > 0.0:
             pops += _search(f, rptr, ridx, rgain, y, z, mate_r, mate_c, dist_b, pred_b, done_b,
-                            touched_b, tree_a, dist_a, hk, hv)
+                            touched_b, tree_a, dist_a, hk, hv, pos)
             if pops > max_pops:
                 return pops, False
     for f in range(m):
         if mate_c[f] < 0 and z[f] > 0.0:
             pops += _search(f, cptr, cidx, cgain, z, y, mate_c, mate_r, dist_b, pred_b, done_b,
-                            touched_b, tree_a, dist_a, hk, hv)
+                            touched_b, tree_a, dist_a, hk, hv, pos)
             if pops > max_pops:
                 return pops, False
     return pops, True
