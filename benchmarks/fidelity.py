@@ -506,7 +506,7 @@ def _reference(records: list[dict[str, Any]]) -> tuple[dict[int, dict], str]:
     for r in sorted((r for r in records if r["full_fidelity"]), key=lambda r: -r["dt"]):
         ref[r["seed"]] = r
     steps = sorted({_fmt(r["dt"]) for r in ref.values()})
-    basis = f"full fidelity (1 N/s, pulled at dt {', '.join(steps)} s)" if ref else "none"
+    basis = f"1 N/s, pulled at dt {', '.join(steps)} s" if ref else "none"
     return ref, basis
 
 
@@ -668,24 +668,31 @@ def _cost(rs: list[dict[str, Any]]) -> str:
 def _against(rs: list[dict[str, Any]], ref: dict[int, dict], basis: str) -> str:
     es, ref_es = _mean(rs, "F_pf_escape"), _mean(list(ref.values()), "F_pf_escape")
     fm, ref_fm = _mean(rs, "F_pf_first_motion"), _mean(list(ref.values()), "F_pf_first_motion")
-    return (f"against full fidelity ({basis}; {len(ref)} fills: {ref_fm:.1f} / {ref_es:.1f} F_0): "
+    vals = [r["F_pf_escape"] for r in ref.values()]
+    known = (f", escape known to +-{np.std(vals, ddof=1) / math.sqrt(len(vals)) / np.mean(vals) * 100:.0f} %"
+             if len(vals) > 1 else "")
+    return (f"against the mean of full fidelity ({basis}; {len(ref)} fills: {ref_fm:.1f} / {ref_es:.1f} F_0{known}): "
             f"{100 * (fm / ref_fm - 1):+.0f} % at first motion, {100 * (es / ref_es - 1):+.0f} % at escape")
 
 
 def _paired_rate(records: list[dict[str, Any]], ref: dict[int, dict]) -> str | None:
-    """The pull rate alone: each full-fidelity pull against the 40 N/s pull of the same packing
-    at the same step."""
+    """The pull rate alone: each full-fidelity pull against faster pulls of the same packing at
+    the same step (first motion / escape, seed by seed)."""
     by = {r["variant"]: r for r in records}
-    devs = []
-    for r in ref.values():
-        fast = by.get(f"{r['fork_of']}__r{_fmt(PACK_RATE)}_dt{_fmt(r['dt'])}")
-        if fast:
-            devs.append((fast["F_pf_first_motion"] / r["F_pf_first_motion"] - 1,
-                         fast["F_pf_escape"] / r["F_pf_escape"] - 1))
-    if not devs:
+    parts = []
+    for rate in (5.0, 10.0, PACK_RATE):
+        devs = []
+        for r in sorted(ref.values(), key=lambda r: r["seed"]):
+            fast = by.get(f"{r['fork_of']}__r{_fmt(rate)}_dt{_fmt(r['dt'])}")
+            if fast:
+                devs.append(f"{100 * (fast['F_pf_first_motion'] / r['F_pf_first_motion'] - 1):+.1f} / "
+                            f"{100 * (fast['F_pf_escape'] / r['F_pf_escape'] - 1):+.1f} %")
+        if devs:
+            parts.append(f"{_fmt(rate)} N/s {', '.join(devs)}")
+    if not parts:
         return None
-    return ("the pull rate alone, same packings: 40 N/s against 1 N/s "
-            + ", ".join(f"{100 * a:+.1f} % / {100 * b:+.1f} %" for a, b in devs) + " (first motion / escape)")
+    return ("the pull rate alone, on the same packings against their 1 N/s pull (first motion / escape, seed by "
+            "seed): " + "; ".join(parts))
 
 
 def preset_fidelity(records: list[dict[str, Any]]) -> dict[str, Any]:
