@@ -10,7 +10,9 @@ Measures, on synthetic packings (``granfail.network.synthetic``):
    beta_1, whole bed and the five SPEC slabs, against POT (GUDHI), interleaved pair by pair (best
    of 3 below 1M pairs of points), and
    the pairs 10 F_0 apart (diagrams that moved a lot). The diagrams come from a demo run, cached
-   in ``benchmarks/data/ph_real_run_diagrams.npz`` (``--run RUN.h5`` recomputes them from a run).
+   in ``benchmarks/data/ph_real_run_diagrams.npz`` (``--run RUN.h5`` recomputes them from a run);
+5. the exact bottleneck distance on the same pairs, against ``gudhi.bottleneck_distance`` (its
+   default, near-exact mode; its exact mode, ``e=0``, is 20-30x slower on the whole bed).
 
 Run: ``python benchmarks/ph.py [--quick] [--real-only] [--run RUN.h5]``; writes
 ``benchmarks/results/ph.json`` (``--real-only`` replaces only the real-run records).
@@ -131,12 +133,7 @@ def bench_real_run(dg: dict[str, np.ndarray], far: float, max_pairs: int | None)
 
     cpu = cpu_model()
     fp = dg["F_p"]
-    ns = fp.size
-    pairs = [("real_run_consecutive", k, k + 1) for k in range(ns - 1)][:max_pairs]
-    for k in range(ns):
-        later = np.flatnonzero(fp >= fp[k] + far)
-        if later.size and (k % 4 == 0):
-            pairs.append(("real_run_far", k, int(later[0])))
+    pairs = real_run_pairs(fp, far, max_pairs)
     wasserstein(np.array([[2.0, 1.0]]), np.array([[2.5, 1.0]]))  # compile (numba cache) once
     rows = []
     for case, i, j in pairs:
@@ -162,7 +159,46 @@ def bench_real_run(dg: dict[str, np.ndarray], far: float, max_pairs: int | None)
     return rows
 
 
-def summarise_real_run(rows: list[dict]) -> list[dict]:
+def real_run_pairs(fp: np.ndarray, far: float, max_pairs: int | None) -> list[tuple[str, int, int]]:
+    """Consecutive pairs, and every fourth snapshot against the first one ``far`` F_0 later."""
+    ns = fp.size
+    pairs = [("real_run_consecutive", k, k + 1) for k in range(ns - 1)][:max_pairs]
+    for k in range(ns):
+        later = np.flatnonzero(fp >= fp[k] + far)
+        if later.size and (k % 4 == 0):
+            pairs.append(("real_run_far", k, int(later[0])))
+    return pairs
+
+
+def bench_real_run_bottleneck(dg: dict[str, np.ndarray], far: float, max_pairs: int | None) -> list[dict]:
+    """Our exact bottleneck distance against GUDHI's, interleaved, best of 3."""
+    import gudhi
+
+    from granfail.ph import bottleneck
+
+    cpu = cpu_model()
+    fp = dg["F_p"]
+    bottleneck(np.array([[2.0, 1.0]]), np.array([[2.5, 1.0]]))  # compile (numba cache) once
+    rows = []
+    for case, i, j in real_run_pairs(fp, far, max_pairs):
+        for region in REGIONS:
+            for dim in (0, 1):
+                a, b = dg[f"s{i}_{region}_d{dim}"], dg[f"s{j}_{region}_d{dim}"]
+                ours, ref_t = np.inf, np.inf
+                for _ in range(3):
+                    t = time.perf_counter()
+                    d = bottleneck(a, b)
+                    ours = min(ours, time.perf_counter() - t)
+                    t = time.perf_counter()
+                    ref = float(gudhi.bottleneck_distance(-a, -b))
+                    ref_t = min(ref_t, time.perf_counter() - t)
+                rows.append(dict(case=case, region=region, dim=dim, snapshots=[i, j],
+                                 n_points=[len(a), len(b)], ours_s=ours, gudhi_s=ref_t, ratio=ref_t / ours,
+                                 d_b=d, d_b_gudhi=ref, max_abs_error=abs(d - ref), cpu=cpu))
+    return rows
+
+
+def summarise_real_run(rows: list[dict], ref_key: str = "pot_s") -> list[dict]:
     """Median and worst ratio against POT and the largest error, per case, region and dimension."""
     out = []
     for case in dict.fromkeys(r["case"] for r in rows):
@@ -175,7 +211,7 @@ def summarise_real_run(rows: list[dict]) -> list[dict]:
                 s = dict(case=case, region=region, dim=dim, pairs=len(sel),
                          n_points=int(np.median([np.mean(r["n_points"]) for r in sel])),
                          ours_s=float(np.median([r["ours_s"] for r in sel])),
-                         pot_s=float(np.median([r["pot_s"] for r in sel])),
+                         **{ref_key: float(np.median([r[ref_key] for r in sel]))},
                          ratio=float(np.median(ratio)), worst_ratio=float(ratio.min()),
                          max_abs_error=max(r["max_abs_error"] for r in sel), cpu=sel[0]["cpu"])
                 out.append(s)
@@ -205,8 +241,12 @@ def main() -> None:
             distances=bench_distances(2500, [0.01] if quick else [0.01, 0.05], 1 if quick else 3),
             series=bench_series(10 if quick else 200, 2500, 0.01, os.cpu_count() or 1),
         )
-    records = bench_real_run(real_run_diagrams(args.run), args.far, 3 if quick else None)
+    dg = real_run_diagrams(args.run)
+    records = bench_real_run(dg, args.far, 3 if quick else None)
     result["real_run"] = dict(summary=summarise_real_run(records), records=records)
+    print("bottleneck distance, ours against gudhi.bottleneck_distance:", flush=True)
+    records = bench_real_run_bottleneck(dg, args.far, 3 if quick else None)
+    result["real_run_bottleneck"] = dict(summary=summarise_real_run(records, "gudhi_s"), records=records)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(result, indent=2))
     print(f"wrote {args.out}")

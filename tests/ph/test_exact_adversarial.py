@@ -133,3 +133,40 @@ def test_whole_bed_beta1_sparse_path_is_exact(dg, k):
     assert math.sqrt(total) == pytest.approx(pot(a, b), rel=1e-12)
     assert sorted(match[match[:, 0] >= 0, 0].tolist()) == list(range(len(a)))
     assert sorted(match[match[:, 1] >= 0, 1].tolist()) == list(range(len(b)))
+
+
+@pytest.mark.parametrize("order", [1.0, 2.0, 3.0])
+def test_small_problems_in_one_kernel(order):
+    # Few points on D = 0 (as beta_0): the one-call path (granfail.ph._small), with ties.
+    rng = np.random.default_rng(30 + int(order))
+    for n, m in ((1, 1), (3, 7), (60, 55), (150, 140)):
+        b1, b2 = rng.integers(2, 25, n).astype(float), rng.integers(2, 25, m).astype(float)
+        a = np.stack([b1, np.floor(b1 * rng.random(n))], 1)
+        b = np.stack([b2, np.floor(b2 * rng.random(m))], 1)
+        info = {}
+        total, match = _exact_matching(a, b, order, info=info)
+        assert info["path"] == "all_pairs"
+        assert total ** (1.0 / order) == pytest.approx(pot(a, b, order), rel=1e-12)
+        assert sorted(match[match[:, 0] >= 0, 0].tolist()) == list(range(n))
+
+
+@pytest.mark.parametrize("budget, rounds", [(0.002, 64), (10.0, 1)])
+def test_hand_over_to_pot_is_exact_and_bounded(dg, monkeypatch, budget, rounds):
+    # A far pair (10 F_0 apart) with the bound (or the certificate rounds) cut so the hand-over
+    # must happen: the value is POT's, and the fast path stopped within its bound (plus at most
+    # one search: the check is between searches).
+    import granfail.ph._exact as ex
+    pytest.importorskip("ot")
+    fp = dg["F_p"]
+    j = int(np.flatnonzero(fp >= fp[0] + 10.0)[0])
+    a, b = dg["s0_slab1_d1"], dg[f"s{j}_slab1_d1"]
+    n, m = len(a), len(b)
+    monkeypatch.setattr(ex, "POP_BUDGET", budget)
+    info = {}
+    total, match = ex.exact_matching(a, b, 2.0, max_rounds=rounds, info=info)
+    assert info["path"] == "pot"
+    assert math.sqrt(total) == pytest.approx(pot(a, b), rel=1e-12)
+    if rounds > 1:
+        bound = budget * (n + 1) * (m + 1) + 10 * (n + m)
+        assert info["pops"] <= bound + 4 * (n + m) + 0.02 * n * m
+    assert sorted(match[match[:, 0] >= 0, 0].tolist()) == list(range(n))

@@ -4,7 +4,9 @@ The problem is a maximum-gain matching (:mod:`granfail.ph._hungarian`): pair gai
 ``da^q + db^q - |a - b|^q``, only pairs with a positive gain ever needed. Two paths:
 
 - small problems (``n * m <= ALL_PAIRS``): every positive-gain pair (:mod:`granfail.ph._pairs`),
-  one cold solve; the graph is complete for the problem, so the solve is the proof.
+  one solve; the graph is complete for the problem, so the solve is the proof. With few points on
+  ``D = 0`` (beta_0) the whole of it is one compiled call (:mod:`granfail.ph._small`), else it is
+  warm-started from the line alignment below.
 - larger ones: a sparse candidate graph, a warm start, and column generation with a proof of
   optimality for the full problem. The candidates are the ``k`` nearest neighbours both ways and,
   for the points on ``D = 0`` (most beta_1 points of a contact network), the pairs within
@@ -16,11 +18,11 @@ The problem is a maximum-gain matching (:mod:`granfail.ph._hungarian`): pair gai
   join the graph with their duals raised, and the solve goes on from where it was. A certified
   solve is optimal for the full problem (LP duality).
 
-The fast path has a work bound (heap pops, a fraction of the entries of the dense problem); past
-it, or after ``max_rounds`` certificates, POT's exact network simplex solves the dense problem
-(:mod:`granfail.ph._dense`), so the cost is POT's plus the bounded fast path. Without POT (or too
-large for a dense matrix), the fast path goes on without a bound. The value is summed again from
-the original coordinates of the matching.
+The fast path has a work bound (heap pops and pairs scanned, certificates included, in proportion
+to the entries of the dense problem); past it, or after ``max_rounds`` certificates, POT's exact
+network simplex solves the dense problem (:mod:`granfail.ph._dense`), so the cost is POT's plus
+the bounded fast path. Without POT (or too large for a dense matrix), the fast path goes on
+without a bound. The value is summed again from the original coordinates of the matching.
 """
 
 from __future__ import annotations
@@ -39,11 +41,17 @@ from ._small import small_matching
 
 #: Largest n * m solved on every positive-gain pair (no candidates, no certificate).
 ALL_PAIRS = 40_000
-#: Fast-path work bound, heap pops per entry of the dense (n + 1) x (m + 1) problem.
-POP_BUDGET = 0.1
-#: What one certificate is charged against the bound, in pops per point (its scan costs about
-#: this many pops' time on the real-run diagrams).
-CERT_POPS = 2
+#: The same with fewer than MIN_LINE points on D = 0 (beta_0): the one-call kernel of _small
+#: beats the sparse path up to here (whole-bed beta_0, 360 points: 0.9 ms against 1.8 ms).
+ALL_PAIRS_OFF_LINE = 150_000
+#: Fast-path work bound (heap pops plus pairs scanned by the searches) per entry of the dense
+#: (n + 1) x (m + 1) problem. One unit costs about half of what POT spends per entry (real-run
+#: diagrams, 250-2,700 points), so a hand-over costs POT's time plus about 0.4 of it; a tighter
+#: bound hands over consecutive pairs that certify at 0.3-0.8 units per entry (at 3-18x POT).
+POP_BUDGET = 0.8
+#: What one certificate is charged against the bound, in work units per point (its scan costs
+#: about this much time on the real-run diagrams).
+CERT_POPS = 10
 #: Largest alignment table (cells) of the points on D = 0 (one byte each).
 MAX_ALIGN_CELLS = 50_000_000
 #: Fewest points on D = 0 (each side) for the line warm start; below, its set-up costs more than it saves.
@@ -114,7 +122,7 @@ def _warm_start(a, b, da_q, db_q, q, ia, ib, g, line):
 
 def exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_rounds: int = 64,
                    line_width: int = 4, use_pot: bool = True,
-                   all_pairs: int = ALL_PAIRS, info: dict | None = None,
+                   all_pairs: int | None = None, info: dict | None = None,
                    want_match: bool = True) -> tuple[float, np.ndarray | None]:
     """Optimal total cost ``sum cost^q`` and the matching (rows ``[ia, ib]``, -1 = diagonal).
 
@@ -130,11 +138,13 @@ def exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_round
         Certificates tried before handing over to POT.
     use_pot : bool
         False never calls POT (tests of the solver itself).
-    all_pairs : int
-        Largest ``n * m`` solved on every positive-gain pair.
+    all_pairs : int, optional
+        Largest ``n * m`` solved on every positive-gain pair (default ``ALL_PAIRS``, or
+        ``ALL_PAIRS_OFF_LINE`` with few points on ``D = 0``).
     info : dict, optional
         Filled with how the result was proven: ``path`` (``"all_pairs"``, ``"certified"``,
-        ``"pot"`` or ``"complete"``), ``rounds`` (certificates) and ``pops`` (heap pops).
+        ``"pot"`` or ``"complete"``), ``rounds`` (certificates) and ``pops`` (work: heap pops
+        and pairs scanned).
     want_match : bool
         False returns None for the matching (saves its assembly on small problems).
 
@@ -149,8 +159,10 @@ def exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_round
     if info is None:
         info = {}
     info.update(path="all_pairs", rounds=0, pops=0)
-    if n and m and n * m <= all_pairs and min(np.count_nonzero(a[:, 1] == 0.0),
-                                              np.count_nonzero(b[:, 1] == 0.0)) < MIN_LINE:
+    few_line = min(np.count_nonzero(a[:, 1] == 0.0), np.count_nonzero(b[:, 1] == 0.0)) < MIN_LINE
+    if all_pairs is None:
+        all_pairs = ALL_PAIRS_OFF_LINE if few_line else ALL_PAIRS
+    if n and m and n * m <= all_pairs and few_line:
         # No line warm start possible: the whole solve in one compiled call (its Python set-up
         # was most of the time at these sizes).
         total, mate_r = small_matching(a, b, q)

@@ -1,6 +1,9 @@
-"""Binary min-heap on two parallel arrays (keys, int64 values), compiled with numba.
+"""Indexed binary min-heap on parallel arrays (keys, int64 values, slot of each value), compiled
+with numba.
 
-Lazy deletion: a caller pushes a key again instead of decreasing it and skips stale entries.
+Each value is in the heap at most once and its key is lowered in place (``pos`` holds its slot,
+-1 when absent): a Hungarian search relaxes a node many times but pops it once. With a lazy heap
+(a push per relaxation, stale entries skipped) the real-run searches popped 4-5 times as often.
 """
 
 from __future__ import annotations
@@ -9,49 +12,9 @@ import numba as nb
 
 
 @nb.njit(cache=True)
-def heap_push(hk, hv, size, key, val):
-    """Push ``(key, val)`` onto the heap of ``size`` entries; returns the new size."""
-    k = size
-    hk[k] = key
-    hv[k] = val
-    while k > 0:
-        p = (k - 1) // 2
-        if hk[p] <= hk[k]:
-            break
-        hk[p], hk[k] = hk[k], hk[p]
-        hv[p], hv[k] = hv[k], hv[p]
-        k = p
-    return size + 1
-
-
-@nb.njit(cache=True)
-def heap_pop(hk, hv, size):
-    """Pop the smallest entry; returns ``(key, val, new size)``."""
-    key, val = hk[0], hv[0]
-    size -= 1
-    hk[0] = hk[size]
-    hv[0] = hv[size]
-    k = 0
-    while True:
-        left = 2 * k + 1
-        if left >= size:
-            break
-        c = left
-        if left + 1 < size and hk[left + 1] < hk[left]:
-            c = left + 1
-        if hk[k] <= hk[c]:
-            break
-        hk[c], hk[k] = hk[k], hk[c]
-        hv[c], hv[k] = hv[k], hv[c]
-        k = c
-    return key, val, size
-
-
-@nb.njit(cache=True)
 def iheap_update(hk, hv, pos, size, key, val):
     """Insert ``val`` (an int in ``0..pos.size-1``) with ``key``, or lower its key if it is in the
-    heap (``pos[val]`` its slot, -1 when absent); returns the new size. An indexed heap holds each
-    value once: a search that relaxes a node many times pops it once."""
+    heap (``pos[val]`` its slot, -1 when absent); returns the new size."""
     k = pos[val]
     if k < 0:
         k = size

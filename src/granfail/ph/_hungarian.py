@@ -46,7 +46,8 @@ def adjacency(n, src, dst, w):
 @nb.njit(cache=True)
 def _search(f, ptr, idx, gain, pa, pb, mate_a, mate_b, dist_b, pred_b, done_b, touched_b,
             tree_a, dist_a, hk, hv, pos):
-    """One Hungarian search from the deficient point ``f`` of side A; returns heap pops.
+    """One Hungarian search from the deficient point ``f`` of side A; returns its work (heap
+    pops plus pairs scanned).
 
     Heap values (an indexed heap, ``pos`` their slots): ``j < big`` is point ``j`` of side B
     reached; ``big + i`` is the event "the dual of tree point ``i`` of A reaches 0" at its
@@ -89,6 +90,7 @@ def _search(f, ptr, idx, gain, pa, pb, mate_a, mate_b, dist_b, pred_b, done_b, t
             break
         done_b[j] = True
         i = mate_b[j]
+        pops += ptr[i + 1] - ptr[i]  # work: the pairs scanned count as pops
         dist_a[i] = key
         tree_a[na] = i
         na += 1
@@ -156,11 +158,12 @@ def solve(rptr, ridx, rgain, cptr, cidx, cgain, y, z, mate_r, mate_c, max_pops):
     mate_r, mate_c : ndarray of int64
         The matching (``-1``: unmatched), updated in place; on entry its pairs are tight.
     max_pops : int
-        Work bound in heap pops; past it the solve stops (``ok = False``).
+        Work bound (heap pops plus pairs scanned); past it the solve stops (``ok = False``).
 
     Returns
     -------
     pops : int
+        The work done.
     ok : bool
         True when the state is optimal on the graph (no deficient point left).
     """

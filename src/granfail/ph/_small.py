@@ -1,0 +1,54 @@
+"""A small matching problem solved in one compiled call (numba): every positive-gain pair, a cold
+Hungarian solve (:mod:`granfail.ph._hungarian`) and the cost summed from the coordinates.
+
+At the sizes of slab beta_0 diagrams (tens of points) a solve takes microseconds and the Python
+between kernels (array set-up, one dispatch per kernel) was most of the time; here there is one
+dispatch. The graph holds every pair that can be in an optimal matching, so the solve is the proof.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from ._hungarian import adjacency, solve
+from ._pairs import all_gain_pairs
+
+
+@nb.njit(cache=True)
+def small_matching(a, b, q):
+    """Optimal ``sum cost^q`` and ``mate_r`` (partner in ``b`` of each point of ``a``, -1: diagonal).
+
+    The sum is compensated (Neumaier), term by term from the coordinates of the matching.
+    """
+    n, m = a.shape[0], b.shape[0]
+    da_q = np.empty(n)
+    db_q = np.empty(m)
+    for i in range(n):
+        da_q[i] = (0.5 * abs(a[i, 0] - a[i, 1])) ** q
+    for j in range(m):
+        db_q[j] = (0.5 * abs(b[j, 0] - b[j, 1])) ** q
+    ia, ib, g = all_gain_pairs(a, b, da_q, db_q, q)
+    rptr, ridx, rg = adjacency(n, ia, ib, g)
+    cptr, cidx, cg = adjacency(m, ib, ia, g)
+    y, z = da_q.copy(), db_q.copy()
+    mate_r = np.full(n, -1, np.int64)
+    mate_c = np.full(m, -1, np.int64)
+    solve(rptr, ridx, rg, cptr, cidx, cg, y, z, mate_r, mate_c, 1 << 62)
+    s = 0.0
+    c = 0.0
+    for t in range(n + m):
+        if t < n:
+            j = mate_r[t]
+            if j >= 0:
+                d = max(abs(a[t, 0] - b[j, 0]), abs(a[t, 1] - b[j, 1])) ** q
+            else:
+                d = da_q[t]
+        else:
+            if mate_c[t - n] >= 0:
+                continue
+            d = db_q[t - n]
+        u = s + d
+        c += (s - u) + d if abs(s) >= abs(d) else (d - u) + s
+        s = u
+    return s + c, mate_r
