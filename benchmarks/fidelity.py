@@ -154,7 +154,7 @@ def study_preset_run(seed: int) -> Variant:
 
     cfg = config.build(preset="study")
     same = pack(REFERENCE_PREP, cfg["scene"]["youngs_scale"], seed, dt=cfg["simulation"]["dt"],
-                pull_dt=cfg["simulation"]["pull_dt"], group="study_candidate", rate=cfg["pull"]["rate"])
+                pull_dt=cfg["simulation"]["pull_dt"], group="study_preset", rate=cfg["pull"]["rate"])
     return replace(same, overrides={**COMMON, "seed": seed}, preset="study")
 
 
@@ -212,16 +212,17 @@ def plan() -> list[Variant]:
     out += [fork(ref[s], PACK_RATE, 2e-6, "contact_law", law="capT_limD") for s in (0, 1)]
     # 4c. The study-preset candidate: full stiffness, the pour at 1e-6 s, the pull at 2e-6 s
     #     (simulation.pull_dt), 40 N/s: about 0.95e6 steps, 11 min on one quiet core.
-    #     Fills 0-3 ran as the reference preset with these overrides, the later ones as
-    #     `granfail run --preset study` (the same physics, tested).
-    out += [pack(REFERENCE_PREP, 1.0, s, dt=1e-6, pull_dt=2e-6, group="study_candidate") for s in range(4)]
-    out += [study_preset_run(4)]
+    #     Fills 0-3 ran as the reference preset with these overrides, fill 4 as `granfail run
+    #     --preset study` when the preset pulled at 40 N/s (the same physics, tested).
+    out += [pack(REFERENCE_PREP, 1.0, s, dt=1e-6, pull_dt=2e-6, group="study_candidate") for s in range(5)]
+    # 4c'. The study preset as it is (5 N/s: the rate rows showed 40 N/s 9-15 % high at escape).
+    out += [study_preset_run(s) for s in (4, 0, 1, 2, 3)]  # fill 4 first: its pour is the 40 N/s fill 4's (same machine)
     # 4d. The rate alone at 5 N/s on the reference packings (with 1, 10, 40 N/s: the rate curve).
     out += [fork(ref[s], 5.0, 2e-6, "rate") for s in (0, 1)]
     # 4e. The preparation at the study's settings: the trim against pouring the beads that settle
     #     to H (five fills each), then more fills of the study candidate for its mean.
     out += [pack("holdnotrim", 1.0, s, dt=1e-6, pull_dt=2e-6, group="prep_trim") for s in range(5)]
-    out += [study_preset_run(s) for s in range(5, 10)]
+    out += [pack(REFERENCE_PREP, 1.0, s, dt=1e-6, pull_dt=2e-6, group="study_candidate") for s in range(5, 10)]
     # 5. Candidates for the presets, the seed spread, the rate and the preparation alone.
     out += [y10[1], fork(ref[1], 1.0, 2e-6, "reference"), fork(ref[1], 10.0, None, "dt")]
     for s in (0, 1):
@@ -699,7 +700,7 @@ def preset_fidelity(records: list[dict[str, Any]]) -> dict[str, Any]:
     """What ``granfail config --preset NAME`` says about each preset, from the finished records."""
     ref, basis = _reference(records)
     demo = [r for r in records if r["group"] == "demo_preset" and r["fork_of"] is None]
-    study = [r for r in records if r["group"] == "study_candidate" and r["fork_of"] is None]
+    study = [r for r in records if r["group"] == "study_preset" and r["fork_of"] is None]
     date = time.strftime("%Y-%m-%d")
     out: dict[str, Any] = {}
     for name, rs in (("demo", demo), ("study", study)):
@@ -707,7 +708,7 @@ def preset_fidelity(records: list[dict[str, Any]]) -> dict[str, Any]:
             continue
         es = [r["F_pf_escape"] for r in rs if r.get("F_pf_escape")]
         lines = [f"F_pf first motion / escape {_mean(rs, 'F_pf_first_motion'):.1f} / {_mean(rs, 'F_pf_escape'):.1f} F_0, "
-                 f"mean of {len(rs)} fills (escape {_spread(rs, 'F_pf_escape')}"
+                 f"mean of {len(rs)} fill{'s' if len(rs) > 1 else ''} (escape {_spread(rs, 'F_pf_escape')}"
                  + (f", sd {np.std(es, ddof=1):.1f}: the mean of {len(es)} fills is known to "
                     f"+-{np.std(es, ddof=1) / math.sqrt(len(es)) / np.mean(es) * 100:.0f} %" if len(es) > 1 else "") + ")"]
         if ref:
@@ -719,6 +720,13 @@ def preset_fidelity(records: list[dict[str, Any]]) -> dict[str, Any]:
             lines.append("against the full-fidelity run (1 N/s): not measured yet (benchmarks/fidelity.py)")
         if name == "study" and ref and (pr := _paired_rate(records, ref)):
             lines.append(pr)
+        fast = [r for r in records if r["group"] == "study_candidate" and r["fork_of"] is None]
+        if name == "study" and fast and ref:
+            full = list(ref.values())
+            fm, es = _mean(fast, "F_pf_first_motion"), _mean(fast, "F_pf_escape")
+            lines.append(f"the same settings pulled at 40 N/s ({len(fast)} fills, the preset until 2026-12-17): mean "
+                         f"{fm:.1f} / {es:.1f} F_0, {100 * (fm / _mean(full, 'F_pf_first_motion') - 1):+.0f} % / "
+                         f"{100 * (es / _mean(full, 'F_pf_escape') - 1):+.0f} % from the full-fidelity mean")
         lines.append(f"cost {_cost(rs)}; {date}")
         out[name] = {"lines": lines}
     if ref:

@@ -263,12 +263,13 @@ PRESETS: dict[str, dict[str, Any]] = {
     # Table 1 moduli (softened moduli fail another way: early creep), the intruder held on the
     # floor through fill and relaxation, the pour at 1e-6 s (its impacts keep 20 steps per
     # contact) and the pull at 2e-6 s (0.30 of the Rayleigh step; 5e-7 s gave the same escape
-    # within the chaos floor), 40 N/s.
+    # within the chaos floor), 5 N/s (on the same packings 40 N/s raised the escape force by
+    # 9-15 % over 1 N/s, 5 N/s by 1-6 %).
     "study": {"scene": {"youngs_scale": 1.0},
               "simulation": {"dt": 1e-6, "pull_dt": 2e-6},
               "fill": {"mass_flow_rate": 1.0, "hold_intruder": 1.0},
               "relax": {"ke_threshold": 1e-5, "max_time": 1.0, "rattler_wait": 0.02},
-              "pull": {"rate": 40.0, "out_rise": 0.5},
+              "pull": {"rate": 5.0, "out_rise": 0.5},
               "output": {"snapshot_every_force": 0.0, "checkpoint_wall_s": 60.0}},
 }
 

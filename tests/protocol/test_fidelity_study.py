@@ -83,8 +83,9 @@ def test_the_study_preset_is_the_measured_study_candidate():
     assert not differ
     # the fidelity runs of the preset itself differ from it in output settings only, under the
     # name of their reference-preset twin
-    own = [v for v in fidelity.plan() if v.group == "study_candidate" and v.preset == "study"]
-    assert own and all(v.name == fidelity.pack(fidelity.REFERENCE_PREP, 1.0, v.seed, dt=twin.pour_dt, pull_dt=twin.dt,
+    own = [v for v in fidelity.plan() if v.group == "study_preset"]
+    assert own and all(v.preset == "study" and v.pull_rate == preset["pull"]["rate"] for v in own)
+    assert all(v.name == fidelity.pack(fidelity.REFERENCE_PREP, 1.0, v.seed, dt=twin.pour_dt, pull_dt=twin.dt,
                                                rate=twin.pull_rate).name for v in own)
     assert all(k.startswith(("output.", "simulation.threads", "pull.out_rise")) or k == "seed"
                for v in own for k in v.overrides)
