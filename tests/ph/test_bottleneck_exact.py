@@ -3,14 +3,12 @@ on real-run diagram pairs and on inputs chosen to break it (ties, the diagonal, 
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from granfail.ph import bottleneck
 
-CACHE = Path(__file__).resolve().parents[2] / "benchmarks" / "data" / "ph_real_run_diagrams.npz"
 
 
 def exact_ref(a, b):
@@ -27,14 +25,6 @@ def assert_exact(a, b):
     diag = np.concatenate([0.5 * np.abs(a[:, 0] - a[:, 1]), 0.5 * np.abs(b[:, 0] - b[:, 1])])
     assert d in set(pair.ravel().tolist()) | set(diag.tolist())
     assert d == pytest.approx(exact_ref(a, b), rel=1e-13, abs=1e-300)
-
-
-@pytest.fixture(scope="module")
-def dg():
-    if not CACHE.exists():
-        pytest.skip(f"{CACHE} is missing")
-    with np.load(CACHE) as z:
-        return {k: z[k] for k in z.files}
 
 
 @pytest.mark.parametrize("region, dim", [("slab1", 1), ("slab4", 1), ("whole", 0), ("slab2", 0)])

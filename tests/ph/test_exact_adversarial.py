@@ -8,7 +8,6 @@ missed pair shows as a wrong value instead of being hidden by the POT fallback.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +15,6 @@ import pytest
 from granfail.ph import wasserstein
 from granfail.ph.distances import _exact_matching
 
-CACHE = Path(__file__).resolve().parents[2] / "benchmarks" / "data" / "ph_real_run_diagrams.npz"
 
 
 def pot(a, b, order=2.0):
@@ -114,14 +112,6 @@ def test_drifting_line_with_off_line_points():
     b = b[rng.permutation(1200)[:1150]]
     for order in (1.0, 2.0):
         assert_exact(a, b, order)
-
-
-@pytest.fixture(scope="module")
-def dg():
-    if not CACHE.exists():
-        pytest.skip(f"{CACHE} is missing")
-    with np.load(CACHE) as z:
-        return {k: z[k] for k in z.files}
 
 
 @pytest.mark.parametrize("k", [4, 21])

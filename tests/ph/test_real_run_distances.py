@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,15 +15,6 @@ import pytest
 from granfail.ph import wasserstein
 from granfail.ph.distances import _exact_matching
 
-CACHE = Path(__file__).resolve().parents[2] / "benchmarks" / "data" / "ph_real_run_diagrams.npz"
-
-
-@pytest.fixture(scope="module")
-def dg():
-    if not CACHE.exists():
-        pytest.skip(f"{CACHE} is missing (python benchmarks/ph.py --real-only --run RUN.h5 makes it)")
-    with np.load(CACHE) as z:
-        return {k: z[k] for k in z.files}
 
 
 def pot(a, b):
