@@ -544,7 +544,7 @@ def table(records: list[dict[str, Any]]) -> str:
         return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f.format(x)
 
     basis = records[0].get("reference_basis", "none") if records else "none"
-    lines = [f"Reference (1 N/s): {basis}. Forces in F_0 of each run's packing. 'vs own packing': a fork against "
+    lines = [f"Reference: full fidelity ({basis}). Forces in F_0 of each run's packing. 'vs own packing': a fork against "
              "the run that made its packing (40 N/s, the packing's step); 'vs reference': against the same packing's "
              "reference pull for forks of a reference packing, else against the mean over reference seeds.", "",
              "| variant | Y scale | dt (s) | rate (N/s) | seed | phi | F_pf first / escape (F_0) | vs own packing "
