@@ -731,12 +731,13 @@ def preset_fidelity(records: list[dict[str, Any]]) -> dict[str, Any]:
         out[name] = {"lines": lines}
     if ref:
         full = list(ref.values())
+        packings = [r for r in records if r["variant"] in {f["fork_of"] for f in full}]
         out["reference"] = {"lines": [
             f"{len(full)} full-fidelity fills ({basis}): F_pf first motion / escape "
             + ", ".join(f"{r['F_pf_first_motion']:.1f} / {r['F_pf_escape']:.1f}" for r in full) + " F_0",
             f"the pull to escape {_cost(full)} at its step; at 5e-7 s it is "
             f"{max(r['dt'] for r in full) / FULL_DT:.0f} times the steps; the fill and relaxation (5e-7 s) about "
-            f"{_mean([r for r in records if r['variant'] in {f['fork_of'] for f in full}], 'steps') - _mean([r for r in records if r['variant'] in {f['fork_of'] for f in full}], 'pull_steps'):.3g} steps"]}
+            f"{_mean(packings, 'steps') - _mean(packings, 'pull_steps'):.3g} steps"]}
     return out
 
 
