@@ -59,3 +59,19 @@ def test_moved_diagrams_are_exact_and_bounded_by_pot(dg):
         ref_t.append(time.perf_counter() - t)
     assert w == pytest.approx(ref, rel=1e-12)
     assert min(ours) <= 1.5 * min(ref_t) + 0.05
+
+
+@pytest.mark.parametrize("start", [0, 4, 8])
+def test_far_slab_pairs_certify_within_the_bound(dg, start):
+    # The real run's hardest slab pairs (slab1 beta_1, 10 F_0 apart) need 1.9-2.3 work units per
+    # dense entry: within the bound they certify (at 2.4-2.7x POT) instead of paying the fast
+    # path and POT both (0.45-0.8x POT with the former bound of 0.8).
+    from granfail.ph._exact import exact_matching
+
+    fp = dg["F_p"]
+    j = int(np.flatnonzero(fp >= fp[start] + 10.0)[0])
+    a, b = dg[f"s{start}_slab1_d1"], dg[f"s{j}_slab1_d1"]
+    info = {}
+    total, _ = exact_matching(a, b, 2.0, info=info, want_match=False)
+    assert info["path"] == "certified"
+    assert math.sqrt(total) == pytest.approx(pot(a, b), rel=1e-12)

@@ -45,13 +45,15 @@ ALL_PAIRS = 40_000
 #: beats the sparse path up to here (whole-bed beta_0, 360 points: 0.9 ms against 1.8 ms).
 ALL_PAIRS_OFF_LINE = 150_000
 #: Fast-path work bound (heap pops plus pairs scanned by the searches) per entry of the dense
-#: (n + 1) x (m + 1) problem. One unit costs about half of what POT spends per entry (real-run
-#: diagrams, 250-2,700 points), so a hand-over costs POT's time plus about 0.4 of it; a tighter
-#: bound hands over consecutive pairs that certify at 0.3-0.8 units per entry (at 3-18x POT).
-POP_BUDGET = 0.8
+#: (n + 1) x (m + 1) problem. One unit costs 30-40 ns, 0.08-0.2 of what POT spends per entry
+#: (real-run diagrams, 250-2,700 points, measured interleaved on work-heavy pairs), so a
+#: hand-over costs POT's time plus at most about 0.6 of it. The real run's pairs certify within
+#: 0.03-2.3 units per entry (far slab1 pairs the most, at 2.4-2.7x POT); the former bound of 0.8
+#: handed those over at 0.45-0.8x POT.
+POP_BUDGET = 3.0
 #: What one certificate is charged against the bound, in work units per point (its scan costs
-#: about this much time on the real-run diagrams).
-CERT_POPS = 10
+#: 0.4-0.6 us per point on the real-run diagrams, about 15 units).
+CERT_POPS = 15
 #: Largest alignment table (cells) of the points on D = 0 (one byte each).
 MAX_ALIGN_CELLS = 50_000_000
 #: Fewest points on D = 0 (each side) for the line warm start; below, its set-up costs more than it saves.
@@ -170,14 +172,14 @@ def exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_round
     da = 0.5 * np.abs(a[:, 0] - a[:, 1])
     db = 0.5 * np.abs(b[:, 0] - b[:, 1])
     if n == 0 or m == 0:
-        return _total(a, b, da, db, q, np.full(n, -1, np.int64))
+        return _total(a, b, da, db, q, want_match, np.full(n, -1, np.int64))
     da_q, db_q = da**q, db**q
     if n * m <= all_pairs:
         ia, ib, g = all_gain_pairs(a, b, da_q, db_q, q)
         y, z, mate_r, mate_c = _warm_start(a, b, da_q, db_q, q, ia, ib, g, _line_alignment(a, b, q, 0))
         make_feasible(ia, ib, g, y, z, mate_r, mate_c)
         info["pops"] = _solve(n, m, ia, ib, g, y, z, mate_r, mate_c, _NO_BOUND)[0]
-        return _total(a, b, da, db, q, mate_r)
+        return _total(a, b, da, db, q, want_match, mate_r)
     dense_ok = use_pot and (n + 1) * (m + 1) <= MAX_DENSE_ENTRIES and pot_available()
     budget = int(POP_BUDGET * (n + 1) * (m + 1)) + 10 * (n + m) if dense_ok else _NO_BOUND
     ia, ib = _knn_pairs(a, b, da, db, q, k)
@@ -200,7 +202,7 @@ def exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_round
         info["rounds"] += 1
         if vi.size == 0:
             info["path"] = "certified"
-            return _total(a, b, da, db, q, mate_r)
+            return _total(a, b, da, db, q, want_match, mate_r)
         budget -= vi.size + CERT_POPS * (n + m)
         gv = pair_gains(a, b, da_q, db_q, q, vi, vj)
         make_feasible(vi, vj, gv, y, z, mate_r, mate_c)
@@ -209,13 +211,13 @@ def exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_round
         col = pot_matching(a, b, q)
         if col is not None:
             info["path"] = "pot"
-            return _total(a, b, da, db, q, np.where(col < m, col, -1))
+            return _total(a, b, da, db, q, want_match, np.where(col < m, col, -1))
     # No POT (or it gave up): every positive-gain pair, no bound (the graph is complete).
     info["path"] = "complete"
     ia, ib, g = all_gain_pairs(a, b, da_q, db_q, q)
     make_feasible(ia, ib, g, y, z, mate_r, mate_c)
     _solve(n, m, ia, ib, g, y, z, mate_r, mate_c, _NO_BOUND)
-    return _total(a, b, da, db, q, mate_r)
+    return _total(a, b, da, db, q, want_match, mate_r)
 
 
 def _solve(n, m, ia, ib, g, y, z, mate_r, mate_c, budget):
@@ -238,8 +240,9 @@ def _match(n, m, mate_r):
                            np.stack([np.full(b_diag.size, -1), b_diag], 1)]).astype(np.int64)
 
 
-def _total(a, b, da, db, q, mate_r):
-    """Cost ``sum cost^q`` (summed again from the coordinates) and the matching of ``mate_r``."""
+def _total(a, b, da, db, q, want_match, mate_r):
+    """Cost ``sum cost^q`` (summed again from the coordinates) and the matching of ``mate_r``
+    (None unless ``want_match``)."""
     n, m = a.shape[0], b.shape[0]
     to_b = mate_r >= 0
     rows, cols = np.flatnonzero(to_b), mate_r[to_b]
@@ -247,4 +250,4 @@ def _total(a, b, da, db, q, mate_r):
     free_b = np.ones(m, bool)
     free_b[cols] = False
     total = math.fsum(np.concatenate([pair_cost, da[~to_b] ** q, db[free_b] ** q]))
-    return total, _match(n, m, mate_r)
+    return total, (_match(n, m, mate_r) if want_match else None)
