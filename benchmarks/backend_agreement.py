@@ -61,9 +61,17 @@ FILL_SEEDS, FILL_DT = range(5), 1e-6
 COMPARED = ("F_pf_first_motion", "F_pf_escape", "packing_fraction", "n_beads", "coordination_number")
 
 
-def _engine_fork(source: fd.Variant, backend: str, zero_history: bool, tag: str) -> fd.Variant:
+#: A neighbour skin (bead diameters, 2e-6 m) below the gaps that open between beads that bounce
+#: apart: LIGGGHTS 3.8.0 keeps a separated pair's shear history while the pair stays in its
+#: neighbour list (tests/backends/test_liggghts_long.py), so its default skin (0.2 R) lets a
+#: re-formed contact start from the old spring; the Numba backend does not depend on the skin.
+SMALL_SKIN = 4e-4
+
+
+def _engine_fork(source: fd.Variant, backend: str, zero_history: bool, tag: str, **overrides: Any) -> fd.Variant:
     v = fd.fork(source, RATE, DT, group="same_packing")
-    return dataclasses.replace(v, name=f"{v.name}__{tag}", backend=backend, zero_history=zero_history)
+    return dataclasses.replace(v, name=f"{v.name}__{tag}", backend=backend, zero_history=zero_history,
+                               overrides={**v.overrides, **overrides})
 
 
 def plan() -> list[fd.Variant]:
@@ -72,6 +80,9 @@ def plan() -> list[fd.Variant]:
     for s in SEEDS:
         pack = fd.pack(fd.REFERENCE_PREP, 1.0, s)
         out += [_engine_fork(pack, "numba", True, "nb_h0"), _engine_fork(pack, "liggghts", True, "lig")]
+    for s in SEEDS:  # LIGGGHTS without its stale histories (after the fills above had started)
+        pack = fd.pack(fd.REFERENCE_PREP, 1.0, s)
+        out.append(_engine_fork(pack, "liggghts", True, "lig_skin", **{"simulation.skin": SMALL_SKIN}))
     for s in FILL_SEEDS:
         out += [fd.pack(fd.REFERENCE_PREP, 1.0, s, dt=FILL_DT, group="prep_dt"),
                 fd.pack(fd.REFERENCE_PREP, 1.0, s, dt=FILL_DT, group="independent_fills", backend="liggghts")]
@@ -141,7 +152,8 @@ def report(variants: list[fd.Variant], runs: Path) -> list[dict[str, Any]]:
         records.append(r)
     by = {r["variant"]: r for r in records}
     for r in records:  # LIGGGHTS against the Numba control of the same packing
-        ctl = by.get(r["variant"].replace("__lig", "__nb_h0")) if r["backend"] == "liggghts" else None
+        same = r["backend"] == "liggghts" and r["same_packing"]
+        ctl = by.get(r["variant"].rsplit("__", 1)[0] + "__nb_h0") if same else None
         for key in ("F_pf_first_motion", "F_pf_escape"):
             r[f"dev_{key}_vs_numba_h0"] = (r[key] / ctl[key] - 1) if ctl and ctl.get(key) and r.get(key) else None
     RESULTS.mkdir(exist_ok=True)

@@ -7,6 +7,19 @@ tangential spring loaded near the Coulomb limit while the contact point moves ro
 (the history is carried and projected every step); outside it slides at the limit. Both
 backends must follow the same trajectory to round-off, and the analytic rigid-body motion to the
 contact's compliance.
+
+A bead squeezed between two plates and sheared by a slowly rising tangential force: both contacts
+stick (the bead creeps as the springs load) until the force reaches mu times the sum of the two
+Hertz normal forces, then it slides with m dv/dt = F - mu (N_floor + N_lid) and spins up at
+I dw/dt = mu R (N_floor - N_lid) = mu R m g.
+
+A small column, relaxed, loaded slowly from below by a force on the intruder rising from zero:
+many sticking contacts loaded over 50,000 steps. With a neighbour skin smaller than the gaps
+that open between bouncing beads the engines agree to 1e-8 m on every bead; with the default
+skin they do not, and the two-bead test at the end says why: LIGGGHTS 3.8.0 keeps the shear
+history of a pair that has come apart for as long as the pair stays in its neighbour list, so
+the next contact of the same two beads starts from the old spring. The Numba backend starts it
+from zero, as the model says, whatever its skin (docs/liggghts.md, "Where the engines differ").
 """
 
 from __future__ import annotations
@@ -16,7 +29,9 @@ import math
 import numpy as np
 import pytest
 
-from tests.backends.liggghts_helpers import R, make, needs_liggghts, numba_or_skip, sphere_on_floor
+from granfail import ExternalForce, PlaneWall, Scene, Sphere
+from tests.backends.liggghts_helpers import (R, make, materials, needs_liggghts, numba_or_skip, pairs, small_column,
+                                             sphere_on_floor, with_random_motion)
 
 pytestmark = needs_liggghts
 
@@ -64,3 +79,138 @@ def test_bead_on_an_incline_near_the_friction_limit(limit_fraction, rolls):
         # the slip grows at g cos(theta) (tan(theta) - 7/2 mu): slowly, this close to the limit
         rate = g * math.cos(theta) * (math.tan(theta) - 3.5 * MU)
         np.testing.assert_allclose(np.diff(slip) / np.diff(t), rate, rtol=0.02)
+
+
+# ------------------------------------------------------------------ a bead sheared between plates
+SQUEEZE = 3.6e-6  # total overlap of the bead with the floor and the lid (m)
+SHEAR_RATE = 0.06  # N/s: the slide starts about half-way through the 0.1 s
+
+
+def _plates_scene() -> Scene:
+    """A glass bead between a steel floor (z = 0) and a steel lid pressing down, overlapping both."""
+    return Scene(materials=materials(), pairs=pairs(MU, 0.5), gravity=(0.0, 0.0, -9.81),
+                 bodies=[Sphere((0.0, 0.0, R - SQUEEZE / 2), R, "glass", name="bead")],
+                 walls=[PlaneWall("floor", "steel"),
+                        PlaneWall("lid", "steel", point=(0.0, 0.0, 2 * R - SQUEEZE), normal=(0.0, 0.0, -1.0))])
+
+
+def _sheared(backend: str) -> np.ndarray:
+    rows = []
+    with make(backend, _plates_scene(), dt=DT) as sim:
+        sim.set_external_force(ExternalForce("bead", rate=(SHEAR_RATE, 0.0, 0.0)))
+        for _ in range(STEPS // 5_000):
+            sim.step(5_000)
+            s = sim.snapshot(contacts=False)
+            rows.append(np.r_[s.time, s.positions[0], s.velocities[0], s.angular_velocities[0]])
+    return np.array(rows)
+
+
+def _hertz_on_steel(overlap: float) -> float:
+    """Hertz force of a glass bead pressed into a steel plane (the scene's moduli, at rest)."""
+    glass, steel = materials()
+    ystar = 1.0 / ((1 - glass.poisson_ratio ** 2) / glass.youngs_modulus
+                   + (1 - steel.poisson_ratio ** 2) / steel.youngs_modulus)
+    return 4.0 / 3.0 * ystar * math.sqrt(R) * overlap ** 1.5
+
+
+def test_bead_sheared_between_two_plates():
+    numba_or_skip()
+    lig, num = _sheared("liggghts"), _sheared("numba")
+    for col, what in ((1, "x"), (3, "z"), (4, "v_x"), (8, "spin_y")):
+        scale = np.abs(lig[:, col]).max()
+        assert np.abs(num[:, col] - lig[:, col]).max() <= 1e-11 * scale, what
+    t, z, v, spin = num[:, 0], num[:, 3], num[:, 4], num[:, 8]
+    # the bead sits where the two Hertz forces differ by its weight
+    n_floor, n_lid = _hertz_on_steel(R - z[0]), _hertz_on_steel(z[0] - (R - SQUEEZE))
+    mass = _plates_scene().body_mass("bead")
+    assert n_floor - n_lid == pytest.approx(mass * 9.81, rel=1e-3)
+    onset = MU * (n_floor + n_lid) / SHEAR_RATE
+    assert 0.3 * t[-1] < onset < 0.7 * t[-1]
+    # sticking: a creep at the rate the two springs load, far below the sliding speeds
+    assert np.abs(v[t < 0.9 * onset]).max() < 1e-5
+    # sliding: the bead accelerates at (F - mu sum N) / m and spins up at 5/2 mu g / R
+    late = t > onset + 0.2 * (t[-1] - onset)
+    pick = late[1:] & late[:-1]
+    mid = 0.5 * (t[1:] + t[:-1])
+    np.testing.assert_allclose((np.diff(v) / np.diff(t))[pick], (SHEAR_RATE * (mid - onset) / mass)[pick], rtol=1e-2)
+    np.testing.assert_allclose((np.diff(spin) / np.diff(t))[pick], 2.5 * MU * 9.81 / R, rtol=1e-2)
+
+
+# ------------------------------------------------------- a small column loaded slowly from below
+COLUMN_DT, LOAD_STEPS, LOAD_RATE = 2e-5, 50_000, 0.2  # 1 s: the force ends at a tenth of the weight
+SMALL_SKIN = 2e-6  # below the gaps that bouncing beads open (the default is 0.2 R = 5e-4 m)
+
+
+@pytest.fixture(scope="module")
+def relaxed_column() -> Scene:
+    """About 230 softened beads and the intruder, poured by LIGGGHTS, then quenched on Numba (the
+    velocities zeroed every 2,000 steps, eight times: the kinetic energy falls from 2e-7 to 5e-10 J)."""
+    numba_or_skip()
+    scene, _ = small_column(height=1.1, velocity_scale=0.05)
+    with make("liggghts", scene, dt=COLUMN_DT) as sim:
+        sim.step(10_000)
+        scene = sim.current_scene()
+    for _ in range(8):
+        scene = scene.replace(bodies=with_random_motion(scene.bodies, seed=1, speed=0.0, spin=0.0))
+        with make("numba", scene, dt=COLUMN_DT) as sim:
+            sim.step(2_000)
+            scene = sim.current_scene()
+    return scene.replace(bodies=with_random_motion(scene.bodies, seed=1, speed=0.0, spin=0.0))
+
+
+def _loaded(backend: str, scene: Scene, skin: float) -> list[tuple[np.ndarray, float]]:
+    rows = []
+    with make(backend, scene, dt=COLUMN_DT, skin=skin) as sim:
+        sim.set_external_force(ExternalForce("intruder", rate=(0.0, 0.0, LOAD_RATE), start_time=sim.time))
+        for _ in range(10):
+            sim.step(LOAD_STEPS // 10)
+            s = sim.snapshot(contacts=False)
+            rows.append((s.positions.copy(), float(s.wall_forces[:, 2].sum())))
+    return rows
+
+
+def test_small_column_loaded_slowly_from_below(relaxed_column):
+    scene = relaxed_column
+    k = scene.index_of("intruder")
+    lig, num = _loaded("liggghts", scene, SMALL_SKIN), _loaded("numba", scene, SMALL_SKIN)
+    for (pl, wl), (pn, wn) in zip(lig, num):
+        assert np.abs(pn - pl).max() < 1e-8, "a bead moved differently"  # (measured 8e-10; 3e-7 at the default skin)
+        assert abs(pn[k, 2] - pl[k, 2]) < 1e-11  # the intruder (4e-13; 2e-11 at the default skin)
+        assert abs(wn - wl) < 1e-7 * abs(wl)  # the walls' load (3e-9; 1e-7)
+    rise = num[-1][0][k, 2] - scene.bodies.positions[k, 2]
+    assert 0.0 < rise < 1e-4 * scene.bodies.radii[k]  # the column holds: a creep, no failure
+
+
+# ------------------------------------------- contact history after two beads come apart (LIGGGHTS)
+def _rebounding_pair() -> Scene:
+    """Two beads pressed together by constant forces, sliding past each other: they bounce apart
+    (to a gap of about 1e-4 m) and meet again, twice in 6,500 steps."""
+    return Scene(materials=materials(), pairs=pairs(0.3, 0.7), gravity=(0.0, 0.0, 0.0),
+                 bodies=[Sphere((-R + 1e-6, 0.0, 0.0), R, "glass", velocity=(0.05, 0.02, 0.0),
+                                angular_velocity=(0.0, 0.0, 30.0), name="a"),
+                         Sphere((R - 1e-6, 2e-4, 0.0), R, "glass", velocity=(-0.05, -0.02, 0.0), name="b")])
+
+
+def _after_rebounds(backend: str, skin: float | None) -> np.ndarray:
+    with make(backend, _rebounding_pair(), dt=1e-6, skin=skin) as sim:
+        sim.set_external_force(ExternalForce("a", (2e-3, 0.0, 0.0)))
+        sim.set_external_force(ExternalForce("b", (-2e-3, 0.0, 0.0)))
+        sim.step(6_500)
+        s = sim.snapshot(contacts=False)
+        return np.r_[s.velocities.ravel(), s.angular_velocities.ravel()]
+
+
+def test_a_pair_that_comes_apart_meets_again_without_its_old_history():
+    numba_or_skip()
+    default = None  # 0.2 R = 5e-4 m, more than the gap the beads open
+    num_small, num_default = _after_rebounds("numba", 1e-6), _after_rebounds("numba", default)
+    lig_small, lig_default = _after_rebounds("liggghts", 1e-6), _after_rebounds("liggghts", default)
+    scale = np.abs(num_small).max()
+    # Numba: the history ends with the contact, so the skin changes nothing
+    assert np.array_equal(num_small, num_default)
+    # LIGGGHTS, with the pair out of its neighbour list between the contacts: the same motion
+    assert np.abs(lig_small - num_small).max() < 1e-11 * scale
+    # ... and with the pair kept in the list, the second contact starts from the first one's
+    # spring (LIGGGHTS 3.8.0). If this starts to fail, LIGGGHTS has changed: update
+    # docs/liggghts.md ("Where the engines differ") and the backend agreement notes.
+    assert np.abs(lig_default - num_small).max() > 1e-3 * scale

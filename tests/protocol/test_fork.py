@@ -32,7 +32,7 @@ def test_fork_at_another_rate_keeps_the_packing(small_run, tmp_path):
 
 
 @pytest.mark.parametrize("key, value", [("scene.fill_height", 2.0), ("fill.hold_intruder", 1.0), ("seed", 3),
-                                        ("relax.ke_threshold", 1e-4), ("simulation.skin", 0.5)])
+                                        ("relax.ke_threshold", 1e-4), ("scene.bead_diameter", 0.004)])
 def test_fork_refuses_packing_keys(small_run, tmp_path, key, value):
     _, path, _ = small_run
     with pytest.raises(ConfigError, match=f"a fork cannot change {key!r}.*pull.*, output.*simulation.dt"):
@@ -58,6 +58,19 @@ def test_fork_with_another_contact_law_keeps_the_packing(small_run, tmp_path):
     assert rf.config["simulation"]["tangential_cap"] == "total" and rf.config["simulation"]["limit_damping"] is True
     assert rf.options["tangential_cap"] == "total" and rf.options["limit_damping"] is True
     assert np.array_equal(rf.snapshot(0).positions, RunFile(path).snapshot(0).positions)
+
+
+def test_fork_with_another_skin_pulls_the_same_packing(small_run, tmp_path):
+    """simulation.skin is how the pull is integrated, not what is pulled: a fork may change it."""
+    summary, path, cfg = small_run
+    out = tmp_path / "skin"
+    forked = protocol.fork(path, out, {"simulation.skin": 0.05}, progress=False)
+    assert forked["status"] == "escaped" and forked["packing_fraction"] == summary["packing_fraction"]
+    rf = RunFile(out / protocol.RUN_FILE)
+    assert rf.config["simulation"]["skin"] == 0.05
+    assert rf.options["skin"] == pytest.approx(0.05 * cfg["scene"]["bead_diameter"])
+    # (the Numba backend's forces do not depend on the skin: the same pull to round-off)
+    assert forked["F_pf_escape"] == pytest.approx(summary["F_pf_escape"], rel=1e-6)
 
 
 def test_fork_with_zero_history_restarts_the_clock_and_the_contacts(small_run, tmp_path):

@@ -55,7 +55,7 @@ FORK_SECTIONS = ("pull", "output")
 #: is pulled (the time step is measured against the packing's own, see docs/protocol.md).
 FORK_KEYS = ("simulation.dt", "simulation.threads", "simulation.chunk_steps", "simulation.stability",
              "simulation.max_rayleigh_fraction", "simulation.tangential_cap", "simulation.limit_damping",
-             "simulation.pull_dt")
+             "simulation.pull_dt", "simulation.skin")
 #: Shortest wall time between two checkpoints taken for the interval (s).
 MIN_CHECKPOINT_S = 2.0
 #: Test hook: kill the process (SIGKILL) right after this many checkpoints of one process.
@@ -224,7 +224,10 @@ class PulloutRun:
             ``pull.*`` and ``output.*`` keys and the integration keys of :data:`FORK_KEYS`
             (``simulation.dt``: the pull is integrated with another time step; numba backend) and
             the contact-law options ``simulation.tangential_cap`` and ``simulation.limit_damping`` (the
-            packing and its contact history stay; the law they obey from the pull on changes).
+            packing and its contact history stay; the law they obey from the pull on changes), and
+            ``simulation.skin`` (the neighbour skin: no effect on a Numba pull but round-off, but
+            LIGGGHTS keeps a separated pair's shear history while the pair is in its neighbour
+            list, see docs/liggghts.md).
             Any other key would need a new packing and is refused.
         backend : str, optional
             Pull on another backend than the source's (the packing's positions, velocities and
