@@ -250,3 +250,20 @@ def test_two_ranks_give_the_same_step_zero_forces(packed):
     assert np.allclose(a.contacts.normal_force[order_a], b.contacts.normal_force[order_b], rtol=1e-12, atol=0)
     assert np.allclose(a.wall_forces, b.wall_forces, rtol=1e-12, atol=1e-15)
     two.close()
+
+
+def test_a_material_listed_first_but_unused_does_not_stop_liggghts():
+    """LIGGGHTS refuses a run whose smallest atom or wall type is not 1; the backend numbers the
+    materials in use first, so the order of ``scene.materials`` does not matter."""
+    from granfail import Material, PairProperties
+
+    scene = sphere_on_floor(velocity=(0.2, 0.0, -0.3))
+    scene = scene.replace(materials=[Material("rubber", 1e7, 0.45, 1100.0), *scene.materials.values()],
+                          pairs={**scene.pairs, ("glass", "rubber"): PairProperties(0.9, 0.5)})
+    with make("liggghts", scene, dt=1e-6) as sim:
+        sim.step(2_000)
+        got = sim.snapshot(contacts=False)
+    with make("liggghts", sphere_on_floor(velocity=(0.2, 0.0, -0.3)), dt=1e-6) as sim:
+        sim.step(2_000)
+        ref = sim.snapshot(contacts=False)
+    assert np.array_equal(got.positions, ref.positions) and np.array_equal(got.velocities, ref.velocities)

@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import pytest
 
-from granfail import BackendNotAvailableError, ConfigError, Material, PlaneWall, Scene, SimulatorOptions
+from granfail import BackendNotAvailableError, ConfigError, Material, PairProperties, PlaneWall, Scene, SimulatorOptions
 from granfail.backends.liggghts import LiggghtsConfig, LiggghtsSimulator, render, script
 from granfail.backends.liggghts.dumps import read_dump
 from tests.backends.liggghts_helpers import materials, pairs, sphere_on_floor
@@ -89,6 +89,21 @@ def test_material_types_follow_scene_order():
     assert "youngsModulus peratomtype 100000000.0 2000000000.0" in text
     assert "coefficientFriction peratomtypepair 2 0.4 0.4 0.4 0.4" in text
     assert "zplane 0.0 store_force yes" in text
+
+
+def test_materials_in_use_take_the_first_types():
+    """LIGGGHTS needs type 1 in use by an atom or a wall; a scene listing an unused material first
+    (here: glass beads on a steel floor, with an unused "rubber" listed before both) still runs."""
+    scene = sphere_on_floor()
+    rubber = Material("rubber", 1e7, 0.45, 1100.0)
+    scene = scene.replace(materials=[rubber, *scene.materials.values()],
+                          pairs={**scene.pairs, ("glass", "rubber"): PairProperties(0.9, 0.5)})
+    assert script.material_types(scene) == {"glass": 1, "steel": 2, "rubber": 3}
+    text = "\n".join(script.physics(scene, 1e-6, 5e-4))
+    # the property tables follow the types, not the scene's order
+    assert "youngsModulus peratomtype 100000000.0 2000000000.0 10000000.0" in text
+    # (glass-rubber is 0.9; the steel-rubber pair is never in contact: a placeholder 0.0)
+    assert "coefficientFriction peratomtypepair 3 0.4 0.4 0.9 0.4 0.4 0.0 0.9 0.0 0.0" in text
 
 
 def test_external_force_ramp_formula_is_exact():

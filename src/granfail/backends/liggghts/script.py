@@ -9,8 +9,8 @@ validated on the way in. The layout of the script (what is sent, in which order)
 3. :func:`create_bodies`: one ``create_atoms single`` and one ``set atom`` per body;
 4. :func:`external_force`: a group and an ``addforce`` fix per body with an external force.
 
-Atom types: material ``k`` of ``scene.materials`` (in order) is LIGGGHTS atom type ``k + 1``;
-bodies and walls take the type of their material.
+Atom types: :func:`material_types` (the materials in use first); bodies and walls take the type
+of their material.
 """
 
 from __future__ import annotations
@@ -39,8 +39,16 @@ _UNUSED_RESTITUTION = 0.5
 
 
 def material_types(scene: Scene) -> dict[str, int]:
-    """Material name -> LIGGGHTS atom type (1-based, in the order of ``scene.materials``)."""
-    return {m: k + 1 for k, m in enumerate(scene.materials)}
+    """Material name -> LIGGGHTS atom type (1-based).
+
+    The materials of the scene's bodies and walls come first, in the order of
+    ``scene.materials``, then the others: LIGGGHTS stops at the first run ("Atom types must start
+    from 1 for granular simulations") unless the smallest type in use by an atom or a wall is 1.
+    Always called with the simulator's first scene, so the numbering holds for the whole run.
+    """
+    used = {*scene.bodies.materials, *(w.material for w in scene.walls)}
+    order = [m for m in scene.materials if m in used] + [m for m in scene.materials if m not in used]
+    return {m: k + 1 for k, m in enumerate(order)}
 
 
 def header() -> list[str]:
@@ -106,7 +114,7 @@ def change_box(lo: Sequence[float], hi: Sequence[float]) -> list[str]:
 def physics(scene: Scene, dt: float, skin: float) -> list[str]:
     """Neighbour search, materials, contact model, walls, gravity and integrator."""
     types = material_types(scene)
-    mats = list(scene.materials.values())
+    mats = [scene.materials[m] for m in sorted(types, key=types.__getitem__)]  # in type order
     n = len(mats)
     out = [
         line("neighbor", num(skin, "skin"), "bin"),
