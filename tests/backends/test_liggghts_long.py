@@ -191,26 +191,49 @@ def _rebounding_pair() -> Scene:
                          Sphere((R - 1e-6, 2e-4, 0.0), R, "glass", velocity=(-0.05, -0.02, 0.0), name="b")])
 
 
+def _pushed_together(sim) -> None:
+    sim.set_external_force(ExternalForce("a", (2e-3, 0.0, 0.0)))
+    sim.set_external_force(ExternalForce("b", (-2e-3, 0.0, 0.0)))
+
+
 def _after_rebounds(backend: str, skin: float | None) -> np.ndarray:
+    """Velocities and spins at step 6,500, about 400 steps into the second contact."""
     with make(backend, _rebounding_pair(), dt=1e-6, skin=skin) as sim:
-        sim.set_external_force(ExternalForce("a", (2e-3, 0.0, 0.0)))
-        sim.set_external_force(ExternalForce("b", (-2e-3, 0.0, 0.0)))
+        _pushed_together(sim)
         sim.step(6_500)
         s = sim.snapshot(contacts=False)
         return np.r_[s.velocities.ravel(), s.angular_velocities.ravel()]
 
 
+def _shear_at_second_contact(backend: str, skin: float | None) -> np.ndarray:
+    """The shear history of the beads' second contact on its first step (about step 6,100)."""
+    with make(backend, _rebounding_pair(), dt=1e-6, skin=skin) as sim:
+        _pushed_together(sim)
+        sim.step(5_000)
+        assert len(sim.snapshot().contacts) == 0  # apart since about step 370
+        while len(sim.snapshot().contacts) == 0 and sim.step_count < 7_000:
+            sim.step(1)
+        state = sim.save_state()
+        return np.asarray(state["pxi"] if backend == "numba" else state["history_shear"], float).reshape(-1, 3)[0]
+
+
 def test_a_pair_that_comes_apart_meets_again_without_its_old_history():
     numba_or_skip()
-    default = None  # 0.2 R = 5e-4 m, more than the gap the beads open
-    num_small, num_default = _after_rebounds("numba", 1e-6), _after_rebounds("numba", default)
-    lig_small, lig_default = _after_rebounds("liggghts", 1e-6), _after_rebounds("liggghts", default)
-    scale = np.abs(num_small).max()
-    # Numba: the history ends with the contact, so the skin changes nothing
-    assert np.array_equal(num_small, num_default)
-    # LIGGGHTS, with the pair out of its neighbour list between the contacts: the same motion
-    assert np.abs(lig_small - num_small).max() < 1e-11 * scale
-    # ... and with the pair kept in the list, the second contact starts from the first one's
-    # spring (LIGGGHTS 3.8.0). If this starts to fail, LIGGGHTS has changed: update
-    # docs/liggghts.md ("Where the engines differ") and the backend agreement notes.
-    assert np.abs(lig_default - num_small).max() > 1e-3 * scale
+    default = None  # 0.2 R = 5e-4 m, more than the 1e-4 m gap the beads open
+    motion = {(b, s): _after_rebounds(b, s) for b in ("numba", "liggghts") for s in (1e-6, default)}
+    shear = {(b, s): _shear_at_second_contact(b, s) for b in ("numba", "liggghts") for s in (1e-6, default)}
+    num = motion[("numba", 1e-6)]
+    scale = np.abs(num).max()
+    # Numba: the history ends with the contact, so the skin changes nothing; on its first step
+    # the new contact holds one step's tangential displacement only (about 2e-8 m here)
+    assert np.array_equal(num, motion[("numba", default)])
+    assert np.array_equal(shear[("numba", 1e-6)], shear[("numba", default)])
+    assert 0.0 < np.linalg.norm(shear[("numba", 1e-6)]) < 5e-8
+    # LIGGGHTS with the pair out of its neighbour list while apart: the same history, the same motion
+    np.testing.assert_allclose(shear[("liggghts", 1e-6)], shear[("numba", 1e-6)], rtol=1e-9, atol=1e-18)
+    assert np.abs(motion[("liggghts", 1e-6)] - num).max() < 1e-11 * scale
+    # ... and with the pair kept in the list, the new contact starts from the old one's spring
+    # (6e-7 m: LIGGGHTS 3.8.0), and the motion departs. If this starts to fail, LIGGGHTS has
+    # changed: update docs/liggghts.md ("Where the engines differ") and backend_agreement's notes.
+    assert np.linalg.norm(shear[("liggghts", default)]) > 10 * np.linalg.norm(shear[("numba", 1e-6)])
+    assert np.abs(motion[("liggghts", default)] - num).max() > 1e-3 * scale
