@@ -45,11 +45,12 @@ ALL_PAIRS = 40_000
 #: beats the sparse path up to here (whole-bed beta_0, 360 points: 0.9 ms against 1.8 ms).
 ALL_PAIRS_OFF_LINE = 150_000
 #: Fast-path work bound (heap pops plus pairs scanned by the searches) per entry of the dense
-#: (n + 1) x (m + 1) problem. One unit costs 30-40 ns, 0.08-0.2 of what POT spends per entry
-#: (real-run diagrams, 250-2,700 points, measured interleaved on work-heavy pairs), so a
-#: hand-over costs POT's time plus at most about 0.6 of it. The real run's pairs certify within
-#: 0.03-2.3 units per entry (far slab1 pairs the most, at 2.4-2.7x POT); the former bound of 0.8
-#: handed those over at 0.45-0.8x POT.
+#: (n + 1) x (m + 1) problem. One unit costs 30-40 ns on slab-sized diagrams (about 0.2 of what
+#: POT spends per entry there) and about 60 ns on the whole bed (about 0.3: both grow with size),
+#: measured interleaved on work-heavy real pairs, so a hand-over costs POT's time plus about 0.6
+#: (slabs) to 0.9 (whole bed) of it. The real run's pairs certify within 0.03-2.3 units per entry
+#: (far slab1 pairs the most, at 2.4-2.7x POT; the former bound of 0.8 handed those over at
+#: 0.45-0.8x POT), except one whole-bed pair that needs 41 certificates (about 3 units).
 POP_BUDGET = 3.0
 #: What one certificate is charged against the bound, in work units per point (its scan costs
 #: 0.4-0.6 us per point on the real-run diagrams, about 15 units).
