@@ -696,6 +696,23 @@ def _paired_rate(records: list[dict[str, Any]], ref: dict[int, dict]) -> str | N
             "seed): " + "; ".join(parts))
 
 
+def _fills_to_resolve(study: list[dict[str, Any]], full: list[dict[str, Any]], within: float = 0.05) -> str | None:
+    """How many fills per side a comparison of mean escape forces needs to tell ``within`` (5 %)
+    at 95 %: the half-width 1.96 sd sqrt(2 / n) of the difference of two means of n fills each,
+    with sd the pooled spread between fills, must not exceed ``within`` of the mean."""
+    a = [r["F_pf_escape"] for r in study if r.get("F_pf_escape")]
+    b = [r["F_pf_escape"] for r in full if r.get("F_pf_escape")]
+    if len(a) < 2 or len(b) < 2:
+        return None
+    pooled = math.sqrt(((len(a) - 1) * np.var(a, ddof=1) + (len(b) - 1) * np.var(b, ddof=1)) / (len(a) + len(b) - 2))
+    mean = float(np.mean(b))
+    n = math.ceil(2.0 * (1.96 * pooled / (within * mean)) ** 2)
+    cost_h = n * (_mean(full, "wall_s") + _mean(study, "wall_s")) / 3600.0
+    return (f"telling {100 * within:.0f} % on the mean escape force apart from the spread between fills (pooled sd "
+            f"{pooled:.1f} F_0, {100 * pooled / mean:.0f} % of the full-fidelity mean) takes about {n} fills per "
+            f"side at 95 %: about {cost_h:.0f} core-hours at these runs' wall times")
+
+
 def preset_fidelity(records: list[dict[str, Any]]) -> dict[str, Any]:
     """What ``granfail config --preset NAME`` says about each preset, from the finished records."""
     ref, basis = _reference(records)
@@ -720,6 +737,8 @@ def preset_fidelity(records: list[dict[str, Any]]) -> dict[str, Any]:
             lines.append("against the full-fidelity run (1 N/s): not measured yet (benchmarks/fidelity.py)")
         if name == "study" and ref and (pr := _paired_rate(records, ref)):
             lines.append(pr)
+        if name == "study" and ref and (rq := _fills_to_resolve(rs, list(ref.values()))):
+            lines.append(rq)
         fast = [r for r in records if r["group"] == "study_candidate" and r["fork_of"] is None]
         if name == "study" and fast and ref:
             full = list(ref.values())

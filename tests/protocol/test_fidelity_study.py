@@ -3,6 +3,7 @@ exported small still forks."""
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
@@ -89,3 +90,16 @@ def test_the_study_preset_is_the_measured_study_candidate():
                                                rate=twin.pull_rate).name for v in own)
     assert all(k.startswith(("output.", "simulation.threads", "pull.out_rise")) or k == "seed"
                for v in own for k in v.overrides)
+
+
+def test_fills_to_resolve_five_per_cent():
+    """Two fills per side with a spread of 10 % of the mean: 1.96 * 0.1 * sqrt(2 / n) <= 0.05 takes
+    n = 31 fills per side; the line says so, and gives the cost from the runs' wall times."""
+    full = [{"F_pf_escape": 40.0 - 4.0 / math.sqrt(2), "wall_s": 3600.0},
+            {"F_pf_escape": 40.0 + 4.0 / math.sqrt(2), "wall_s": 3600.0}]  # sd 4 = 10 % of 40
+    study = [{"F_pf_escape": 36.0 - 4.0 / math.sqrt(2), "wall_s": 900.0},
+             {"F_pf_escape": 36.0 + 4.0 / math.sqrt(2), "wall_s": 900.0}]
+    line = fidelity._fills_to_resolve(study, full)
+    assert "pooled sd 4.0 F_0, 10 %" in line and "about 31 fills per side" in line
+    assert "about 39 core-hours" in line  # 31 * (1 h + 0.25 h)
+    assert fidelity._fills_to_resolve(study[:1], full) is None  # no spread from one fill
