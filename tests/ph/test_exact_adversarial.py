@@ -157,6 +157,31 @@ def test_hand_over_to_pot_is_exact_and_bounded(dg, monkeypatch, budget, rounds):
     assert info["path"] == "pot"
     assert math.sqrt(total) == pytest.approx(pot(a, b), rel=1e-12)
     if rounds > 1:
-        bound = budget * (n + 1) * (m + 1) + 10 * (n + m)
-        assert info["pops"] <= bound + 4 * (n + m) + 0.02 * n * m
+        bound = ex.work_bound(n, m)
+        assert bound == int(budget * (n + 1) * (m + 1)) + 10 * (n + m)  # slab size: no growth
+        assert info["pops"] <= info["work"] <= bound + 4 * (n + m) + 0.02 * n * m
     assert sorted(match[match[:, 0] >= 0, 0].tolist()) == list(range(n))
+
+
+def test_work_bound_grows_with_size_only_above_the_slab_size():
+    import granfail.ph._exact as ex
+
+    per_entry = [ex.work_bound(n, n) / (n + 1) ** 2 for n in (100, 430, 1300, 2600)]
+    assert per_entry[0] == pytest.approx(ex.POP_BUDGET, rel=0.1)
+    assert per_entry[1] == pytest.approx(ex.POP_BUDGET, rel=0.05)
+    assert per_entry[1] < per_entry[2] < per_entry[3] < 2 * ex.POP_BUDGET
+
+
+def test_whole_bed_pair_needing_many_certificates_certifies(dg):
+    # Whole bed beta_1, snapshots 28 -> 29: 41 certificates, about 3.7 units per dense entry.
+    # Under the former flat bound (3.0) it handed over to POT at 0.7x POT's time; the bound
+    # grown with size lets it certify.
+    import granfail.ph._exact as ex
+
+    pytest.importorskip("ot")
+    a, b = dg["s28_whole_d1"], dg["s29_whole_d1"]
+    info = {}
+    total, _ = ex.exact_matching(a, b, 2.0, info=info, want_match=False)
+    assert info["path"] == "certified"
+    assert info["work"] <= ex.work_bound(len(a), len(b))
+    assert math.sqrt(total) == pytest.approx(pot(a, b), rel=1e-12)

@@ -75,3 +75,64 @@ def align_line(x, y, q):
         else:
             j -= 1
     return partner
+
+
+@nb.njit(cache=True)
+def line_alignment(a, b, q, width, min_line, max_cells):
+    """The optimal alignment of the points of ``a`` and ``b`` on ``D = 0`` and its band of pairs.
+
+    Parameters
+    ----------
+    a, b : ndarray, shape (n, 2) and (m, 2)
+    q : float
+    width : int
+        The band: each aligned row with the columns within ``width`` ranks of its partner.
+    min_line, max_cells : int
+        No alignment with fewer line points than ``min_line`` on either side, or more than
+        ``max_cells`` table cells.
+
+    Returns
+    -------
+    mate_r : ndarray of int64, shape (n,)
+        The partner of each aligned row, -1 elsewhere (all -1 without an alignment).
+    rows : ndarray of int64
+        The aligned rows by birth.
+    band_i, band_j : ndarray of int64
+        The band's pairs.
+    """
+    n, m = a.shape[0], b.shape[0]
+    mate_r = np.full(n, -1, np.int64)
+    la = np.flatnonzero(a[:, 1] == 0.0)
+    lb = np.flatnonzero(b[:, 1] == 0.0)
+    if min(la.size, lb.size) < min_line or la.size * lb.size > max_cells:
+        empty = np.empty(0, np.int64)
+        return mate_r, empty, empty, empty
+    xa = a[la, 0]
+    xb = b[lb, 0]
+    sa = np.argsort(xa, kind="mergesort")
+    sb = np.argsort(xb, kind="mergesort")
+    oa = la[sa]
+    ob = lb[sb]
+    partner = align_line(xa[sa], xb[sb], q)
+    na = 0
+    for r in range(partner.size):
+        if partner[r] >= 0:
+            na += 1
+    rows = np.empty(na, np.int64)
+    w = 2 * width + 1
+    band_i = np.empty(na * w, np.int64)
+    band_j = np.empty(na * w, np.int64)
+    top = ob.size - 1
+    c = 0
+    for r in range(partner.size):
+        p = partner[r]
+        if p < 0:
+            continue
+        i = oa[r]
+        mate_r[i] = ob[p]
+        rows[c] = i
+        for s in range(-width, width + 1):
+            band_i[c * w + s + width] = i
+            band_j[c * w + s + width] = ob[min(max(p + s, 0), top)]
+        c += 1
+    return mate_r, rows, band_i, band_j

@@ -28,11 +28,22 @@ def gain_violations_bucketed(a, b, da_q, db_q, q, pa, pb, tol, per_row, n_groups
     ``min(alpha_i + B, da_i^q + D)^(1/q)`` of ``a_i`` in both coordinates can be violated, so
     only that birth window is scanned. Each scanned pair gets the exact test (negative reduced
     cost and positive gain); the window is widened by a relative margin far above rounding.
+
+    Returns
+    -------
+    vi, vj : ndarray of int64
+        The violated pairs kept (the ``per_row`` most violated of each row).
+    vg : ndarray
+        Their gains.
+    work : int
+        Pairs tested plus windows searched (what the scan cost, for the caller's work bound).
     """
     n, m = a.shape[0], b.shape[0]
     out_i = np.empty(n * per_row, np.int64)
     out_j = np.empty(n * per_row, np.int64)
+    out_g = np.empty(n * per_row)
     best = np.empty(per_row)
+    best_g = np.empty(per_row)
     best_j = np.empty(per_row, np.int64)
     beta = np.empty(m)
     for j in range(m):
@@ -66,6 +77,7 @@ def gain_violations_bucketed(a, b, da_q, db_q, q, pa, pb, tol, per_row, n_groups
         gbeta[t] = mb
         gdbq[t] = md
     k = 0
+    work = 0
     for i in range(n):
         for t in range(per_row):
             best[t] = -tol
@@ -86,6 +98,7 @@ def gain_violations_bucketed(a, b, da_q, db_q, q, pa, pb, tol, per_row, n_groups
             reach = bound ** (1.0 / q) * (1.0 + 1e-9)
             lo = s + np.searchsorted(births[s:e], ai0 - reach, side="left")
             hi = s + np.searchsorted(births[s:e], ai0 + reach, side="right")
+            work += hi - lo + 1
             for r in range(lo, hi):
                 d1 = abs(ai1 - deaths[r])
                 if d1 > reach:
@@ -102,12 +115,15 @@ def gain_violations_bucketed(a, b, da_q, db_q, q, pa, pb, tol, per_row, n_groups
                     while u > 0 and best[u - 1] > red:
                         best[u] = best[u - 1]
                         best_j[u] = best_j[u - 1]
+                        best_g[u] = best_g[u - 1]
                         u -= 1
                     best[u] = red
                     best_j[u] = j
+                    best_g[u] = w
         for t in range(per_row):
             if best_j[t] >= 0:
                 out_i[k] = i
                 out_j[k] = best_j[t]
+                out_g[k] = best_g[t]
                 k += 1
-    return out_i[:k], out_j[:k]
+    return out_i[:k], out_j[:k], out_g[:k], work

@@ -192,3 +192,11 @@ def solve(rptr, ridx, rgain, cptr, cidx, cgain, y, z, mate_r, mate_c, max_pops):
             if pops > max_pops:
                 return pops, False
     return pops, True
+
+
+@nb.njit(cache=True)
+def solve_pairs(n, m, ia, ib, g, y, z, mate_r, mate_c, max_pops):
+    """:func:`solve` on the pairs ``(ia, ib)`` with gains ``g`` (their adjacency built here)."""
+    rptr, ridx, rg = adjacency(n, ia, ib, g)
+    cptr, cidx, cg = adjacency(m, ib, ia, g)
+    return solve(rptr, ridx, rg, cptr, cidx, cg, y, z, mate_r, mate_c, max_pops)

@@ -1,4 +1,6 @@
-"""Compiled assembly of the k-nearest-neighbour candidate pairs of :mod:`granfail.ph.distances`."""
+"""Compiled assembly of the sparse path's candidate pairs (:mod:`granfail.ph._exact`): the ``k``
+nearest neighbours both ways plus given extra pairs (the line band), each pair once, with its gain,
+positive gains only."""
 
 from __future__ import annotations
 
@@ -7,19 +9,33 @@ import numpy as np
 
 
 @nb.njit(cache=True)
-def merge_knn_pairs(a, b, da, db, q, idx_ab, idx_ba):
-    """Distinct pairs ``(i, j)`` with ``j`` among the neighbours of ``a_i`` (``idx_ab``, one row
-    per point of ``a``) or ``i`` among those of ``b_j`` (``idx_ba``), kept if
-    ``|a_i - b_j|^q <= da_i^q + db_j^q``; sorted by ``(i, j)``.
+def candidate_pairs(a, b, da_q, db_q, q, k, extra_i, extra_j):
+    """Distinct pairs ``(i, j)`` with ``j`` among the ``k`` nearest neighbours of ``a_i``, ``i``
+    among those of ``b_j``, or ``(i, j)`` among the extra pairs, kept if the gain
+    ``da_i^q + db_j^q - |a_i - b_j|^q`` is positive; grouped by ``i``.
+
+    One call instead of two searches, a merge, a sort of pair keys and a gain pass (their Python
+    glue was a third of the slab set-up).
+
+    Returns
+    -------
+    ia, ib : ndarray of int64
+    g : ndarray
+        The gains.
     """
     n, m = a.shape[0], b.shape[0]
+    idx_ab = knn_linf(a, b, k)
+    idx_ba = knn_linf(b, a, k)
     ka, kb = idx_ab.shape[1], idx_ba.shape[1]
+    # Candidates grouped by row (counting sort): own neighbours, reverse neighbours, extras.
     cnt = np.zeros(n + 1, np.int64)
     for i in range(n):
         cnt[i + 1] += ka
     for j in range(m):
         for t in range(kb):
             cnt[idx_ba[j, t] + 1] += 1
+    for e in range(extra_i.size):
+        cnt[extra_i[e] + 1] += 1
     for i in range(n):
         cnt[i + 1] += cnt[i]
     fill = cnt[:n].copy()
@@ -33,26 +49,33 @@ def merge_knn_pairs(a, b, da, db, q, idx_ab, idx_ba):
             i = idx_ba[j, t]
             cols[fill[i]] = j
             fill[i] += 1
+    for e in range(extra_i.size):
+        i = extra_i[e]
+        cols[fill[i]] = extra_j[e]
+        fill[i] += 1
+    square = q == 2.0
+    seen = np.full(m, -1, np.int64)  # row that last took column j (duplicates dropped)
     out_i = np.empty(cnt[n], np.int64)
     out_j = np.empty(cnt[n], np.int64)
-    k = 0
+    out_g = np.empty(cnt[n])
+    c = 0
     for i in range(n):
-        row = np.sort(cols[cnt[i]:cnt[i + 1]])
-        last = -1
-        dq = da[i] ** q
-        for s in range(row.size):
-            j = row[s]
-            if j == last:
+        a0, a1, dai = a[i, 0], a[i, 1], da_q[i]
+        for s in range(cnt[i], cnt[i + 1]):
+            j = cols[s]
+            if seen[j] == i:
                 continue
-            last = j
-            d0 = abs(a[i, 0] - b[j, 0])
-            d1 = abs(a[i, 1] - b[j, 1])
+            seen[j] = i
+            d0 = abs(a0 - b[j, 0])
+            d1 = abs(a1 - b[j, 1])
             d = d0 if d0 > d1 else d1
-            if d**q <= dq + db[j] ** q:
-                out_i[k] = i
-                out_j[k] = j
-                k += 1
-    return out_i[:k], out_j[:k]
+            w = dai + db_q[j] - (d * d if square else d**q)
+            if w > 0.0:
+                out_i[c] = i
+                out_j[c] = j
+                out_g[c] = w
+                c += 1
+    return out_i[:c], out_j[:c], out_g[:c]
 
 
 @nb.njit(cache=True)

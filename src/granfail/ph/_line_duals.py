@@ -121,3 +121,63 @@ def make_feasible(ia, ib, g, y, z, mate_r, mate_c):
             c = mate_r[i]
             mate_r[i] = -1
             mate_c[c] = -1
+
+
+@nb.njit(cache=True)
+def warm_start(a, b, da_q, db_q, q, ia, ib, g, line_mate, rows):
+    """Feasible duals and matching for the pairs ``(ia, ib, g)``: the line alignment with its
+    proving duals when they exist, else cold (``y = da^q``, ``z = db^q``, nothing matched), then
+    :func:`make_feasible` on every pair.
+
+    Parameters
+    ----------
+    a, b, da_q, db_q, q : the diagrams, their diagonal costs and the degree.
+    ia, ib, g : ndarray
+        The pairs of the graph and their gains (``g > 0``).
+    line_mate, rows : ndarray of int64
+        The alignment of :func:`granfail.ph._align.line_alignment` (partner or -1) and its rows
+        by birth (empty: no alignment).
+
+    Returns
+    -------
+    y, z : ndarray
+    mate_r, mate_c : ndarray of int64
+    """
+    n, m = a.shape[0], b.shape[0]
+    mr = np.full(n, -1, np.int64)
+    mc = np.full(m, -1, np.int64)
+    y, z = da_q.copy(), db_q.copy()
+    if rows.size:
+        mgain = np.zeros(n)
+        keep = np.empty(rows.size, np.int64)
+        nk = 0
+        for t in range(rows.size):
+            i = rows[t]
+            j = line_mate[i]
+            d0 = abs(a[i, 0] - b[j, 0])
+            d1 = abs(a[i, 1] - b[j, 1])
+            d = d0 if d0 > d1 else d1
+            w = da_q[i] + db_q[j] - (d * d if q == 2.0 else d**q)
+            # A pair without a positive gain is not in the graph: both points stay unmatched
+            # (no loss).
+            if w > 0.0:
+                mr[i] = j
+                mc[j] = i
+                mgain[i] = w
+                keep[nk] = i
+                nk += 1
+        on = np.empty(ia.size, np.bool_)
+        n_on = 0
+        for e in range(ia.size):
+            on[e] = a[ia[e], 1] == 0.0 and b[ib[e], 1] == 0.0
+            n_on += on[e]
+        ly, lz, ok = line_duals(ia[on], ib[on], g[on], mr, mc, mgain, keep[:nk], 50 * n_on + 1000)
+        if ok:
+            # Points off the line start at dual 0, unmatched; make_feasible raises what the
+            # pairs need.
+            y, z = ly, lz
+        else:
+            mr[:] = -1
+            mc[:] = -1
+    make_feasible(ia, ib, g, y, z, mr, mc)
+    return y, z, mr, mc

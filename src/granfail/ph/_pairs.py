@@ -1,5 +1,5 @@
-"""Pair gains of two diagrams (compiled with numba): every positive-gain pair of a small problem,
-or the gains of given pairs.
+"""Pair gains of two diagrams (compiled with numba): every positive-gain pair of a small problem;
+and the cost of a matching.
 
 The gain of ``(a_i, b_j)`` is ``da_i^q + db_j^q - |a_i - b_j|^q`` (L-infinity distance): what
 matching the pair saves over sending both points to the diagonal. A pair without a positive gain
@@ -63,12 +63,31 @@ def all_gain_pairs(a, b, da_q, db_q, q):
 
 
 @nb.njit(cache=True)
-def pair_gains(a, b, da_q, db_q, q, ia, ib):
-    """Gains of the pairs ``(ia, ib)``."""
-    g = np.empty(ia.size)
-    for e in range(ia.size):
-        i, j = ia[e], ib[e]
-        d0 = abs(a[i, 0] - b[j, 0])
-        d1 = abs(a[i, 1] - b[j, 1])
-        g[e] = da_q[i] + db_q[j] - _dq(d0 if d0 > d1 else d1, q)
-    return g
+def matching_cost(a, b, da_q, db_q, q, mate_r):
+    """``sum cost^q`` of the matching ``mate_r`` (partner in ``b`` of each point of ``a``, -1:
+    diagonal; the points of ``b`` left over go to the diagonal), term by term from the
+    coordinates, compensated (Neumaier)."""
+    n, m = a.shape[0], b.shape[0]
+    free_b = np.ones(m, np.bool_)
+    for i in range(n):
+        if mate_r[i] >= 0:
+            free_b[mate_r[i]] = False
+    s = 0.0
+    c = 0.0
+    for t in range(n + m):
+        if t < n:
+            j = mate_r[t]
+            if j >= 0:
+                d0 = abs(a[t, 0] - b[j, 0])
+                d1 = abs(a[t, 1] - b[j, 1])
+                d = _dq(d0 if d0 > d1 else d1, q)
+            else:
+                d = da_q[t]
+        else:
+            if not free_b[t - n]:
+                continue
+            d = db_q[t - n]
+        u = s + d
+        c += (s - u) + d if abs(s) >= abs(d) else (d - u) + s
+        s = u
+    return s + c

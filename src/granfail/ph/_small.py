@@ -11,8 +11,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ._hungarian import adjacency, solve
-from ._pairs import all_gain_pairs
+from ._hungarian import solve_pairs
+from ._pairs import all_gain_pairs, matching_cost
 
 
 @nb.njit(cache=True)
@@ -29,26 +29,8 @@ def small_matching(a, b, q):
     for j in range(m):
         db_q[j] = (0.5 * abs(b[j, 0] - b[j, 1])) ** q
     ia, ib, g = all_gain_pairs(a, b, da_q, db_q, q)
-    rptr, ridx, rg = adjacency(n, ia, ib, g)
-    cptr, cidx, cg = adjacency(m, ib, ia, g)
     y, z = da_q.copy(), db_q.copy()
     mate_r = np.full(n, -1, np.int64)
     mate_c = np.full(m, -1, np.int64)
-    solve(rptr, ridx, rg, cptr, cidx, cg, y, z, mate_r, mate_c, 1 << 62)
-    s = 0.0
-    c = 0.0
-    for t in range(n + m):
-        if t < n:
-            j = mate_r[t]
-            if j >= 0:
-                d = max(abs(a[t, 0] - b[j, 0]), abs(a[t, 1] - b[j, 1])) ** q
-            else:
-                d = da_q[t]
-        else:
-            if mate_c[t - n] >= 0:
-                continue
-            d = db_q[t - n]
-        u = s + d
-        c += (s - u) + d if abs(s) >= abs(d) else (d - u) + s
-        s = u
-    return s + c, mate_r
+    solve_pairs(n, m, ia, ib, g, y, z, mate_r, mate_c, 1 << 62)
+    return matching_cost(a, b, da_q, db_q, q, mate_r), mate_r
