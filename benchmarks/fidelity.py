@@ -80,6 +80,17 @@ PREPS: dict[str, dict[str, Any]] = {
                    "relax.rattler_wait": 0.02, "fill.hold_intruder": 1.0, "relax.trim": False,
                    "fill.n_beads": 2475},
 }
+# The study's fill with one thing changed at a time (issue 10, item 3), against "hold" at the same
+# settings (group study_candidate): half the mass flow; a stricter and longer rest (the reference
+# preset's: 1e-6 m_b g d, up to 3 s, rattlers waited for 0.05 s); beads inserted from higher up
+# and faster (gap 1 D_i above H instead of 0.3, 1 m/s instead of 0.5).
+_HOLD = PREPS["hold"]
+PREPS |= {
+    "holdslow": {**_HOLD, "fill.mass_flow_rate": 0.5},
+    "holdstrict": {**_HOLD, "relax.ke_threshold": 1e-6, "relax.max_time": 3.0, "relax.rattler_wait": 0.05},
+    "holdhigh": {**_HOLD, "fill.insert_gap": 1.0, "fill.insert_speed": 1.0},
+}
+FILL_CANDIDATES = ("holdslow", "holdstrict", "holdhigh")
 REFERENCE_PREP = "hold"
 #: Every packing run pulls at this rate (cheap); slower pulls are forks of its packing.
 PACK_RATE = 40.0
@@ -222,6 +233,8 @@ def plan() -> list[Variant]:
     # 4e. The preparation at the study's settings: the trim against pouring the beads that settle
     #     to H (five fills each), then more fills of the study candidate for its mean.
     out += [pack("holdnotrim", 1.0, s, dt=1e-6, pull_dt=2e-6, group="prep_trim") for s in range(5)]
+    # 4f. The fill's other knobs, one at a time, at the same settings (two fills each, round robin).
+    out += [pack(prep, 1.0, s, dt=1e-6, pull_dt=2e-6, group="prep_fill") for s in (0, 1) for prep in FILL_CANDIDATES]
     out += [pack(REFERENCE_PREP, 1.0, s, dt=1e-6, pull_dt=2e-6, group="study_candidate") for s in range(5, 10)]
     # 5. Candidates for the presets, the seed spread, the rate and the preparation alone.
     out += [y10[1], fork(ref[1], 1.0, 2e-6, "reference"), fork(ref[1], 10.0, None, "dt")]
@@ -611,6 +624,31 @@ def preparation(records: list[dict[str, Any]]) -> dict[str, Any]:
         out["quantities"].append({"quantity": q, "n": int(ok.sum()), "r_first_motion": float(r1),
                                   "p_first_motion": float(p1), "r_escape": float(r2), "p_escape": float(p2),
                                   "min": float(v[ok].min()), "max": float(v[ok].max())})
+    out["fill_candidates"] = fill_candidates(records)
+    return out
+
+
+def fill_candidates(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Each fill of :data:`FILL_CANDIDATES` against the study's own fill at the same settings
+    (pour 1e-6 s, pull 2e-6 s at 40 N/s: group ``study_candidate``): means, and the difference
+    in units of the spread between the reference fills (sd)."""
+    base = [r for r in records if r["group"] == "study_candidate" and r["fork_of"] is None]
+    out = []
+    for prep in FILL_CANDIDATES:
+        rs = [r for r in records if r["group"] == "prep_fill" and r["prep"] == prep]
+        if not rs or len(base) < 2:
+            continue
+        row: dict[str, Any] = {"prep": prep, "overrides": {k: v for k, v in PREPS[prep].items() if PREPS["hold"].get(k) != v},
+                               "n": len(rs), "n_reference": len(base), "seeds": sorted(r["seed"] for r in rs)}
+        for key in ("F_pf_first_motion", "F_pf_escape", "packing_fraction"):
+            ref = [r[key] for r in base if r.get(key) is not None]
+            got = [r[key] for r in rs if r.get(key) is not None]
+            sd = float(np.std(ref, ddof=1))
+            row[key] = {"mean": float(np.mean(got)), "reference_mean": float(np.mean(ref)), "reference_sd": sd,
+                        "rel_diff": float(np.mean(got) / np.mean(ref) - 1),
+                        "diff_in_sd": float((np.mean(got) - np.mean(ref)) / sd) if sd > 0 else math.nan}
+        row["floor_load"] = _mean([{"v": (r.get("stress_state_N") or {}).get("floor_load")} for r in rs], "v")
+        out.append(row)
     return out
 
 

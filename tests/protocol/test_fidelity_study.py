@@ -103,3 +103,16 @@ def test_fills_to_resolve_five_per_cent():
     assert "pooled sd 4.0 F_0, 10 %" in line and "about 31 fills per side" in line
     assert "about 39 core-hours" in line  # 31 * (1 h + 0.25 h)
     assert fidelity._fills_to_resolve(study[:1], full) is None  # no spread from one fill
+
+
+def test_fill_candidates_against_the_study_fill():
+    def rec(group, prep, seed, esc):
+        return {"group": group, "prep": prep, "seed": seed, "fork_of": None, "F_pf_first_motion": esc - 5.0,
+                "F_pf_escape": esc, "packing_fraction": 0.565, "stress_state_N": {"floor_load": 7.5}}
+    records = [rec("study_candidate", "hold", 0, 36.0), rec("study_candidate", "hold", 1, 44.0),
+               rec("prep_fill", "holdslow", 0, 48.0), rec("prep_fill", "holdslow", 1, 52.0)]
+    (row,) = fidelity.fill_candidates(records)  # the other candidates have no fills yet
+    assert row["prep"] == "holdslow" and row["overrides"] == {"fill.mass_flow_rate": 0.5} and row["n"] == 2
+    esc = row["F_pf_escape"]
+    assert esc["mean"] == 50.0 and esc["reference_mean"] == 40.0 and esc["rel_diff"] == pytest.approx(0.25)
+    assert esc["diff_in_sd"] == pytest.approx(10.0 / math.sqrt(32.0))  # sd of 36, 44
