@@ -806,7 +806,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--list", action="store_true", help="print the plan and the state of each run")
     ap.add_argument("--report", action="store_true", help="only measure what has finished")
     ap.add_argument("--export", action="store_true",
-                    help=f"write the finished packings, small, into {PACKINGS} (to commit) and stop")
+                    help=f"write the finished packings (those of --only), small, into {PACKINGS} (to commit) and stop")
     ap.add_argument("--write-presets", action="store_true",
                     help="also write what each preset costs and deviates into granfail's preset_fidelity.json "
                          "(shown by granfail config --preset NAME)")
@@ -822,7 +822,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in import_packings(args.runs, variants):
         print(f"fidelity: {name}: the committed packing ({PACKINGS.name}/{name}.h5) copied into {args.runs}")
     if args.export:
-        for v in variants:
+        for v in chosen:  # (--only picks which)
             if v.source is None and _state(args.runs, v) == "done":
                 print(f"fidelity: exported {export_packing(_run_file(args.runs, v), PACKINGS / f'{v.name}.h5')}")
         return 0
