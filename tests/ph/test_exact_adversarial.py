@@ -185,3 +185,52 @@ def test_whole_bed_pair_needing_many_certificates_certifies(dg):
     assert info["path"] == "certified"
     assert info["work"] <= ex.work_bound(len(a), len(b))
     assert math.sqrt(total) == pytest.approx(pot(a, b), rel=1e-12)
+
+
+def test_small_kernel_counts_the_line_points_itself():
+    # The one-call kernel solves only when a side has fewer than MIN_LINE points on D = 0 and
+    # otherwise declines (nothing solved), so that the line warm start takes the problem.
+    import granfail.ph._exact as ex
+    from granfail.ph._small import small_matching
+
+    rng = np.random.default_rng(41)
+    a, b = line_diagram(rng, 120, off=0.2), line_diagram(rng, 110, off=0.2)
+    assert min((a[:, 1] == 0).sum(), (b[:, 1] == 0).sum()) >= ex.MIN_LINE
+    total, mate_r, solved = small_matching(a, b, 2.0, ex.MIN_LINE)
+    assert not solved and mate_r.size == 0
+    info = {}
+    total, _ = ex.exact_matching(a, b, 2.0, info=info)
+    assert info["pops"] > 0  # the line warm start's solve ran
+    assert math.sqrt(total) == pytest.approx(pot(a, b), rel=1e-12)
+    # One side below MIN_LINE: solved in the kernel, every point accounted for.
+    c = a.copy()
+    c[ex.MIN_LINE // 2:, 1] = 0.5 * c[ex.MIN_LINE // 2:, 0]
+    total, mate_r, solved = small_matching(c, b, 2.0, ex.MIN_LINE)
+    assert solved and mate_r.size == len(c)
+    assert math.sqrt(total) == pytest.approx(pot(c, b), rel=1e-12)
+
+
+def test_adjacency_of_grouped_pairs_is_the_pairs_themselves():
+    from granfail.ph._hungarian import adjacency
+
+    src = np.array([0, 0, 2, 2, 2, 3])
+    dst = np.array([4, 1, 0, 3, 2, 1])
+    w = np.arange(6.0)
+    ptr, idx, ww = adjacency(5, src, dst, w)
+    assert ptr.tolist() == [0, 2, 2, 5, 6, 6] and idx is dst and ww is w
+    perm = np.array([5, 2, 0, 4, 1, 3])  # the same pairs, not grouped
+    ptr2, idx2, ww2 = adjacency(5, src[perm], dst[perm], w[perm])
+    assert ptr2.tolist() == ptr.tolist()
+    for i in range(5):
+        s = slice(ptr[i], ptr[i + 1])
+        assert sorted(zip(idx2[s], ww2[s])) == sorted(zip(dst[s], w[s]))
+
+
+def test_searches_ending_at_their_first_pop():
+    # Cold searches that end at once (a free nearest partner, or the diagonal first), next to
+    # ones that need the heap (two points wanting one partner), with ties: values against POT.
+    a = np.array([[5.0, 4.0], [5.1, 4.0], [9.0, 1.0], [3.0, 2.9], [7.0, 6.0], [7.0, 6.0]])
+    b = np.array([[5.05, 4.0], [9.2, 1.1], [3.0, 2.0], [7.0, 6.0], [20.0, 0.0]])
+    for x, y in ((a, b), (b, a), (a, a[::-1]), (a[:1], b[:1])):
+        for order in (1.0, 2.0, 3.0):
+            assert_exact(x, y, order)

@@ -112,14 +112,17 @@ def exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_round
     if info is None:
         info = {}
     info.update(path="all_pairs", rounds=0, pops=0, work=0)
-    few_line = min(np.count_nonzero(a[:, 1] == 0.0), np.count_nonzero(b[:, 1] == 0.0)) < MIN_LINE
+    if n and m and n * m <= (ALL_PAIRS_OFF_LINE if all_pairs is None else all_pairs):
+        # With fewer than MIN_LINE points on D = 0 (no line warm start possible) the whole
+        # solve is one compiled call, which counts the line points itself (the Python set-up,
+        # NumPy calls included, was most of the time at these sizes).
+        total, mate_r, few_line = small_matching(a, b, q, MIN_LINE)
+        if few_line:
+            return total, (_match(n, m, mate_r) if want_match else None)
+    # Past here the problem has MIN_LINE points on D = 0 each side, or n * m is above
+    # ALL_PAIRS_OFF_LINE (so above ALL_PAIRS): the default is ALL_PAIRS either way.
     if all_pairs is None:
-        all_pairs = ALL_PAIRS_OFF_LINE if few_line else ALL_PAIRS
-    if n and m and n * m <= all_pairs and few_line:
-        # No line warm start possible: the whole solve in one compiled call (its Python set-up
-        # was most of the time at these sizes).
-        total, mate_r = small_matching(a, b, q)
-        return total, (_match(n, m, mate_r) if want_match else None)
+        all_pairs = ALL_PAIRS
     da_q = (0.5 * np.abs(a[:, 0] - a[:, 1])) ** q
     db_q = (0.5 * np.abs(b[:, 0] - b[:, 1])) ** q
     if n == 0 or m == 0:

@@ -26,12 +26,21 @@ from ._heap import iheap_pop, iheap_update
 
 @nb.njit(cache=True)
 def adjacency(n, src, dst, w):
-    """CSR arrays ``(ptr, idx, w)`` of the edges ``src -> dst`` grouped by ``src`` (``0..n-1``)."""
+    """CSR arrays ``(ptr, idx, w)`` of the edges ``src -> dst`` grouped by ``src`` (``0..n-1``).
+
+    Edges already grouped (``src`` non-decreasing, as the pair builders give them by row) are
+    their own CSR: ``dst`` and ``w`` are returned as they are, not copied.
+    """
     ptr = np.zeros(n + 1, np.int64)
+    grouped = True
     for e in range(src.size):
         ptr[src[e] + 1] += 1
+        if e and src[e] < src[e - 1]:
+            grouped = False
     for i in range(n):
         ptr[i + 1] += ptr[i]
+    if grouped:
+        return ptr, dst, w
     fill = ptr[:n].copy()
     idx = np.empty(src.size, np.int64)
     ww = np.empty(src.size)
@@ -53,6 +62,23 @@ def _search(f, ptr, idx, gain, pa, pb, mate_a, mate_b, dist_b, pred_b, done_b, t
     reached; ``big + i`` is the event "the dual of tree point ``i`` of A reaches 0" at its
     distance plus its dual.
     """
+    # A search that ends at its first pop (most searches of a cold start) needs no heap: the
+    # cheapest edge out of f, or f's own dual event, decides it.
+    first = pa[f]
+    first_j = -1
+    for k in range(ptr[f], ptr[f + 1]):
+        nd = pa[f] + pb[idx[k]] - gain[k]
+        if nd < first:
+            first = nd
+            first_j = idx[k]
+    if first_j < 0:
+        pa[f] = 0.0  # to the diagonal
+        return 1
+    if mate_b[first_j] < 0:
+        pa[f] = max(pa[f] - first, 0.0)
+        mate_a[f] = first_j
+        mate_b[first_j] = f
+        return 1
     big = pos.size // 2
     inf = np.inf
     nt = 0

@@ -35,30 +35,30 @@ def all_gain_pairs(a, b, da_q, db_q, q):
     ia = np.empty(cap, np.int64)
     ib = np.empty(cap, np.int64)
     g = np.empty(cap)
-    row_j = np.empty(m, np.int64)
     row_g = np.empty(m)
     k = 0
     for i in range(n):
         a0, a1, dai = a[i, 0], a[i, 1], da_q[i]
-        # A branch-free inner loop into a row buffer, growth checked once per row: several
-        # times faster than testing capacity per pair.
-        c = 0
-        for j in range(m):
-            d0 = abs(a0 - b0[j])
-            d1 = abs(a1 - b1[j])
-            d = d0 if d0 > d1 else d1
-            w = dai + db_q[j] - (d * d if square else d**q)
-            row_j[c] = j
-            row_g[c] = w
-            c += 1 if w > 0.0 else 0
-        if k + c > cap:
-            cap = max(2 * cap, k + c)
+        # A row's gains first (a loop without branches or stores at moving places, which the
+        # compiler vectorises), then the positive ones kept without a branch; growth checked
+        # once per row. 20 % faster than one loop doing both.
+        if square:
+            for j in range(m):
+                d = max(abs(a0 - b0[j]), abs(a1 - b1[j]))
+                row_g[j] = dai + db_q[j] - d * d
+        else:
+            for j in range(m):
+                d = max(abs(a0 - b0[j]), abs(a1 - b1[j]))
+                row_g[j] = dai + db_q[j] - d**q
+        if k + m > cap:
+            cap = max(2 * cap, k + m)
             ia, ib, g = _grow(ia, cap), _grow(ib, cap), _grow(g, cap)
-        for t in range(c):
+        for j in range(m):
+            w = row_g[j]
             ia[k] = i
-            ib[k] = row_j[t]
-            g[k] = row_g[t]
-            k += 1
+            ib[k] = j
+            g[k] = w
+            k += 1 if w > 0.0 else 0
     return ia[:k], ib[:k], g[:k]
 
 

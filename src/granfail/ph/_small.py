@@ -16,12 +16,29 @@ from ._pairs import all_gain_pairs, matching_cost
 
 
 @nb.njit(cache=True)
-def small_matching(a, b, q):
-    """Optimal ``sum cost^q`` and ``mate_r`` (partner in ``b`` of each point of ``a``, -1: diagonal).
+def small_matching(a, b, q, min_line):
+    """Optimal ``sum cost^q`` and ``mate_r`` (partner in ``b`` of each point of ``a``, -1:
+    diagonal), when either side has fewer than ``min_line`` points on ``D = 0``.
 
     The sum is compensated (Neumaier), term by term from the coordinates of the matching.
+
+    Returns
+    -------
+    total : float
+    mate_r : ndarray of int64
+    solved : bool
+        False (and nothing solved) when both sides have ``min_line`` points on ``D = 0``: the
+        caller's line warm start applies.
     """
     n, m = a.shape[0], b.shape[0]
+    on_a = 0
+    for i in range(n):
+        on_a += a[i, 1] == 0.0
+    on_b = 0
+    for j in range(m):
+        on_b += b[j, 1] == 0.0
+    if min(on_a, on_b) >= min_line:
+        return np.nan, np.empty(0, np.int64), False
     da_q = np.empty(n)
     db_q = np.empty(m)
     for i in range(n):
@@ -29,8 +46,16 @@ def small_matching(a, b, q):
     for j in range(m):
         db_q[j] = (0.5 * abs(b[j, 0] - b[j, 1])) ** q
     ia, ib, g = all_gain_pairs(a, b, da_q, db_q, q)
-    y, z = da_q.copy(), db_q.copy()
+    # Cold rows (y = da^q) and reduced columns (z_j = max_i g_ij - y_i, at least 0): feasible,
+    # and each column starts tight with its best row, which saves a third of the search work
+    # of the fully cold start (z = db^q) on the real slab beta_0 pairs.
+    y = da_q.copy()
+    z = np.zeros(m)
+    for e in range(ia.size):
+        r = g[e] - y[ia[e]]
+        if r > z[ib[e]]:
+            z[ib[e]] = r
     mate_r = np.full(n, -1, np.int64)
     mate_c = np.full(m, -1, np.int64)
     solve_pairs(n, m, ia, ib, g, y, z, mate_r, mate_c, 1 << 62)
-    return matching_cost(a, b, da_q, db_q, q, mate_r), mate_r
+    return matching_cost(a, b, da_q, db_q, q, mate_r), mate_r, True

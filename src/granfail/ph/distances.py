@@ -67,6 +67,8 @@ def _check_order(order: float) -> float:
 
 def _essential_part(ea: np.ndarray, eb: np.ndarray, q: float | None) -> float:
     """Cost (sum of ``|B - B'|^q``, or the max for the bottleneck) of matching sorted essential births."""
+    if ea.size == 0 and eb.size == 0:
+        return 0.0  # the common case (essential="finite"), without NumPy calls
     if ea.size != eb.size:
         return math.inf
     diff = np.abs(ea - eb)
