@@ -234,3 +234,21 @@ def test_searches_ending_at_their_first_pop():
     for x, y in ((a, b), (b, a), (a, a[::-1]), (a[:1], b[:1])):
         for order in (1.0, 2.0, 3.0):
             assert_exact(x, y, order)
+
+
+@pytest.mark.parametrize("region, k", [("slab1", 12), ("slab3", 30), ("slab4", 24)])
+def test_searches_by_birth_across_both_sides_are_exact(dg, monkeypatch, region, k):
+    # Slab-sized problems search their deficient points by birth across both sides; the value
+    # is the same as with rows first, then columns, and POT's.
+    import granfail.ph._exact as ex
+
+    a, b = dg[f"s{k}_{region}_d1"], dg[f"s{k + 1}_{region}_d1"]
+    key_r, key_c = ex._search_keys(a, b)
+    assert key_r.size == len(a) and key_c.size == len(b)
+    assert np.all(key_r[a[:, 1] == 0] > key_r[a[:, 1] > 0].max())  # off-line points first
+    by_birth, _ = ex.exact_matching(a, b, 2.0, use_pot=False, want_match=False)
+    monkeypatch.setattr(ex, "BY_BIRTH_MAX", 0)
+    assert ex._search_keys(a, b)[0].size == 0
+    by_side, _ = ex.exact_matching(a, b, 2.0, use_pot=False, want_match=False)
+    assert math.sqrt(by_birth) == pytest.approx(pot(a, b), rel=1e-12)
+    assert by_birth == pytest.approx(by_side, rel=1e-12)

@@ -1,12 +1,13 @@
 """Optimality certificate of a diagram matching (compiled with numba).
 
-The sparse assignment of :mod:`granfail.ph._lap` returns duals ``(u, v)`` (``v <= 0``, 0 on free
-columns) that prove optimality on its candidate graph. They prove it for the full problem (LP
-duality) once no pair outside the graph has a negative reduced cost
-``|a_i - b_j|^q - db_j^q - u_i - v_j``. Only pairs with a positive gain
-``da_i^q + db_j^q - |a_i - b_j|^q`` need checking (the others are never needed in an optimal
-matching: both points to the diagonal is no dearer). The kernel below finds the violated pairs,
-which the caller adds to the graph before solving again.
+The solve of :mod:`granfail.ph._hungarian` on the sparse candidate graph returns duals
+``y, z >= 0`` (0 on unmatched points) with ``y_i + z_j >= g_ij`` on its pairs, tight on the
+matched ones: they prove the matching optimal on that graph. They prove it for the full problem
+(LP duality) once no pair outside the graph violates ``y_i + z_j >= g_ij``. Only pairs with a
+positive gain ``g_ij = da_i^q + db_j^q - |a_i - b_j|^q`` need checking (the others are never
+needed in an optimal matching: both points to the diagonal is no dearer). The kernel below
+finds the violated pairs (with potentials ``pa = y``, ``pb = -z``), which the caller adds to the
+graph before solving again.
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ def pot_available() -> bool:
 
 
 def pot_matching(a: np.ndarray, b: np.ndarray, q: float) -> np.ndarray | None:
-    """Optimal assignment by POT's exact solver, as ``col_of_row`` of :mod:`granfail.ph._lap`.
+    """Optimal assignment by POT's exact solver, as the partner of each point of ``a``.
 
     Parameters
     ----------

@@ -69,7 +69,10 @@ MAX_ALIGN_CELLS = 50_000_000
 MIN_LINE = 32
 #: Violated pairs added per row and certificate (the most violated).
 PER_ROW = 16
+#: Largest n + m whose searches go by birth across both sides (:func:`_search_keys`).
+BY_BIRTH_MAX = 2_000
 _NO_BOUND = 1 << 62
+_NO_KEYS = np.empty(0)
 
 
 def exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_rounds: int = 64,
@@ -131,7 +134,8 @@ def exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_round
         ia, ib, g = all_gain_pairs(a, b, da_q, db_q, q)
         line_mate, rows, _, _ = line_alignment(a, b, q, 0, MIN_LINE, MAX_ALIGN_CELLS)
         y, z, mate_r, mate_c = warm_start(a, b, da_q, db_q, q, ia, ib, g, line_mate, rows)
-        info["pops"] = solve_pairs(n, m, ia, ib, g, y, z, mate_r, mate_c, _NO_BOUND)[0]
+        key_r, key_c = _search_keys(a, b)
+        info["pops"] = solve_pairs(n, m, ia, ib, g, y, z, mate_r, mate_c, _NO_BOUND, key_r, key_c)[0]
         return _total(a, b, da_q, db_q, q, want_match, mate_r)
     dense_ok = use_pot and (n + 1) * (m + 1) <= MAX_DENSE_ENTRIES and pot_available()
     budget = work_bound(n, m) if dense_ok else _NO_BOUND
@@ -139,8 +143,9 @@ def exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_round
     ia, ib, g = candidate_pairs(a, b, da_q, db_q, q, k, band_i, band_j)
     y, z, mate_r, mate_c = warm_start(a, b, da_q, db_q, q, ia, ib, g, line_mate, rows)
     tol = 1e-14 * max(float(da_q.max()), float(db_q.max()), 1e-300)
+    key_r, key_c = _search_keys(a, b)
     for _ in range(max_rounds):
-        pops, ok = solve_pairs(n, m, ia, ib, g, y, z, mate_r, mate_c, budget)
+        pops, ok = solve_pairs(n, m, ia, ib, g, y, z, mate_r, mate_c, budget, key_r, key_c)
         budget -= pops
         info["pops"] += pops
         info["work"] += pops
@@ -165,7 +170,7 @@ def exact_matching(a: np.ndarray, b: np.ndarray, q: float, k: int = 8, max_round
     info["path"] = "complete"
     ia, ib, g = all_gain_pairs(a, b, da_q, db_q, q)
     make_feasible(ia, ib, g, y, z, mate_r, mate_c)
-    solve_pairs(n, m, ia, ib, g, y, z, mate_r, mate_c, _NO_BOUND)
+    solve_pairs(n, m, ia, ib, g, y, z, mate_r, mate_c, _NO_BOUND, key_r, key_c)
     return _total(a, b, da_q, db_q, q, want_match, mate_r)
 
 
@@ -174,6 +179,25 @@ def work_bound(n: int, m: int) -> int:
     points: ``POP_BUDGET`` units per dense entry, grown with size above ``BOUND_REF`` points."""
     grow = max(1.0, ((n + m) / BOUND_REF) ** BOUND_GROWTH)
     return int(POP_BUDGET * grow * (n + 1) * (m + 1)) + 10 * (n + m)
+
+
+def _search_keys(a, b):
+    """Order of the searches after a line warm start (:func:`granfail.ph._hungarian.solve`):
+    up to ``BY_BIRTH_MAX`` points, the deficient points of both sides together, those off
+    ``D = 0`` first, each group by birth; above, none (rows, then columns).
+
+    Searched one side after the other, the off-line points of one side shift hundreds of line
+    points' partners one way and those of the other side shift them back; taken together by
+    birth, one of a nearby pair often finds the gap the other left. Measured on the real run's
+    consecutive pairs (work units with certificates): slabs 1-4 need 35-58 % less in the median
+    (70-88 % of the pairs gain), but the worst pair of a slab up to 4x more (still far inside
+    the bound); slab0 is even; on the whole bed (about 75 off-line points a side, against 13
+    on a slab) 6 of 7 pairs needed 1.2-4x more, hence the size limit.
+    """
+    if a.shape[0] + b.shape[0] > BY_BIRTH_MAX:
+        return _NO_KEYS, _NO_KEYS
+    span = 1.0 + 2.0 * max(float(np.abs(a[:, 0]).max()), float(np.abs(b[:, 0]).max()))
+    return a[:, 0] + span * (a[:, 1] == 0.0), b[:, 0] + span * (b[:, 1] == 0.0)
 
 
 def _match(n, m, mate_r):

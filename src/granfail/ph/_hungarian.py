@@ -172,7 +172,7 @@ def _search(f, ptr, idx, gain, pa, pb, mate_a, mate_b, dist_b, pred_b, done_b, t
 
 
 @nb.njit(cache=True)
-def solve(rptr, ridx, rgain, cptr, cidx, cgain, y, z, mate_r, mate_c, max_pops):
+def solve(rptr, ridx, rgain, cptr, cidx, cgain, y, z, mate_r, mate_c, max_pops, key_r, key_c):
     """Optimal matching on the graph given, from the feasible state ``(y, z, mate_r, mate_c)``.
 
     Parameters
@@ -185,6 +185,9 @@ def solve(rptr, ridx, rgain, cptr, cidx, cgain, y, z, mate_r, mate_c, max_pops):
         The matching (``-1``: unmatched), updated in place; on entry its pairs are tight.
     max_pops : int
         Work bound (heap pops plus pairs scanned); past it the solve stops (``ok = False``).
+    key_r, key_c : ndarray
+        Order of the searches: the deficient points of both sides by increasing key, or (both
+        empty) the rows by index, then the columns.
 
     Returns
     -------
@@ -204,25 +207,43 @@ def solve(rptr, ridx, rgain, cptr, cidx, cgain, y, z, mate_r, mate_c, max_pops):
     hk = np.empty(2 * big)
     hv = np.empty(2 * big, np.int64)
     pos = np.full(2 * big, -1, np.int64)
-    pops = 0
+    # The deficient points (column f as n + f); a search makes none (rounding aside).
+    todo = np.empty(n + m, np.int64)
+    c = 0
     for f in range(n):
         if mate_r[f] < 0 and y[f] > 0.0:
-            pops += _search(f, rptr, ridx, rgain, y, z, mate_r, mate_c, dist_b, pred_b, done_b,
-                            touched_b, tree_a, dist_a, hk, hv, pos)
-            if pops > max_pops:
-                return pops, False
+            todo[c] = f
+            c += 1
     for f in range(m):
         if mate_c[f] < 0 and z[f] > 0.0:
-            pops += _search(f, cptr, cidx, cgain, z, y, mate_c, mate_r, dist_b, pred_b, done_b,
-                            touched_b, tree_a, dist_a, hk, hv, pos)
-            if pops > max_pops:
-                return pops, False
+            todo[c] = n + f
+            c += 1
+    todo = todo[:c]
+    if key_r.size:
+        keys = np.empty(c)
+        for t in range(c):
+            keys[t] = key_r[todo[t]] if todo[t] < n else key_c[todo[t] - n]
+        todo = todo[np.argsort(keys, kind="mergesort")]
+    pops = 0
+    for t in range(c):
+        f = todo[t]
+        if f < n:
+            if mate_r[f] < 0 and y[f] > 0.0:
+                pops += _search(f, rptr, ridx, rgain, y, z, mate_r, mate_c, dist_b, pred_b, done_b,
+                                touched_b, tree_a, dist_a, hk, hv, pos)
+        else:
+            f -= n
+            if mate_c[f] < 0 and z[f] > 0.0:
+                pops += _search(f, cptr, cidx, cgain, z, y, mate_c, mate_r, dist_b, pred_b, done_b,
+                                touched_b, tree_a, dist_a, hk, hv, pos)
+        if pops > max_pops:
+            return pops, False
     return pops, True
 
 
 @nb.njit(cache=True)
-def solve_pairs(n, m, ia, ib, g, y, z, mate_r, mate_c, max_pops):
+def solve_pairs(n, m, ia, ib, g, y, z, mate_r, mate_c, max_pops, key_r, key_c):
     """:func:`solve` on the pairs ``(ia, ib)`` with gains ``g`` (their adjacency built here)."""
     rptr, ridx, rg = adjacency(n, ia, ib, g)
     cptr, cidx, cg = adjacency(m, ib, ia, g)
-    return solve(rptr, ridx, rg, cptr, cidx, cg, y, z, mate_r, mate_c, max_pops)
+    return solve(rptr, ridx, rg, cptr, cidx, cg, y, z, mate_r, mate_c, max_pops, key_r, key_c)

@@ -57,5 +57,7 @@ def small_matching(a, b, q, min_line):
             z[ib[e]] = r
     mate_r = np.full(n, -1, np.int64)
     mate_c = np.full(m, -1, np.int64)
-    solve_pairs(n, m, ia, ib, g, y, z, mate_r, mate_c, 1 << 62)
+    # Rows by index, then columns: on these diagrams fewer search units than by birth.
+    no_keys = np.empty(0)
+    solve_pairs(n, m, ia, ib, g, y, z, mate_r, mate_c, 1 << 62, no_keys, no_keys)
     return matching_cost(a, b, da_q, db_q, q, mate_r), mate_r, True
