@@ -245,7 +245,10 @@ def test_searches_by_birth_across_both_sides_are_exact(dg, monkeypatch, region, 
     a, b = dg[f"s{k}_{region}_d1"], dg[f"s{k + 1}_{region}_d1"]
     key_r, key_c = ex._search_keys(a, b)
     assert key_r.size == len(a) and key_c.size == len(b)
-    assert np.all(key_r[a[:, 1] == 0] > key_r[a[:, 1] > 0].max())  # off-line points first
+    on_a, on_b = a[:, 1] == 0, b[:, 1] == 0
+    off_max = max(key_r[~on_a].max(), key_c[~on_b].max())
+    assert key_r[on_a].min() > off_max  # off-line points first, both sides together
+    assert key_c[on_b].min() > key_r[on_a].max()  # then the line rows, then the line columns
     by_birth, _ = ex.exact_matching(a, b, 2.0, use_pot=False, want_match=False)
     monkeypatch.setattr(ex, "BY_BIRTH_MAX", 0)
     assert ex._search_keys(a, b)[0].size == 0

@@ -183,21 +183,24 @@ def work_bound(n: int, m: int) -> int:
 
 def _search_keys(a, b):
     """Order of the searches after a line warm start (:func:`granfail.ph._hungarian.solve`):
-    up to ``BY_BIRTH_MAX`` points, the deficient points of both sides together, those off
-    ``D = 0`` first, each group by birth; above, none (rows, then columns).
+    up to ``BY_BIRTH_MAX`` points, the deficient points off ``D = 0`` of both sides together by
+    birth, then those on the line, rows before columns; above, none (rows, then columns).
 
     Searched one side after the other, the off-line points of one side shift hundreds of line
     points' partners one way and those of the other side shift them back; taken together by
     birth, one of a nearby pair often finds the gap the other left. Measured on the real run's
-    consecutive pairs (work units with certificates): slabs 1-4 need 35-58 % less in the median
-    (70-88 % of the pairs gain), but the worst pair of a slab up to 4x more (still far inside
-    the bound); slab0 is even; on the whole bed (about 75 off-line points a side, against 13
-    on a slab) 6 of 7 pairs needed 1.2-4x more, hence the size limit.
+    consecutive pairs (work units with certificates), against rows then columns: slabs 1-4 need
+    49-60 % less in the median (slab0 31 %), the worst pair of a slab about as much or less
+    (slab3 1.4x more); the
+    far slab pairs (10 F_0 apart) up to 3x more, inside the bound. Taking the line points by
+    birth across both sides too (off-line first) was as good in the median but up to 4x worse
+    on the worst pair. On the whole bed (about 75 off-line points a side, against 13 on a slab)
+    the late pairs need up to 1.5x more (28 -> 29: 29M units, its bound 30M), hence the limit.
     """
     if a.shape[0] + b.shape[0] > BY_BIRTH_MAX:
         return _NO_KEYS, _NO_KEYS
     span = 1.0 + 2.0 * max(float(np.abs(a[:, 0]).max()), float(np.abs(b[:, 0]).max()))
-    return a[:, 0] + span * (a[:, 1] == 0.0), b[:, 0] + span * (b[:, 1] == 0.0)
+    return a[:, 0] + span * (a[:, 1] == 0.0), b[:, 0] + 2.0 * span * (b[:, 1] == 0.0)
 
 
 def _match(n, m, mate_r):
