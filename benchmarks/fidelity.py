@@ -235,6 +235,8 @@ def plan() -> list[Variant]:
     out += [pack("holdnotrim", 1.0, s, dt=1e-6, pull_dt=2e-6, group="prep_trim") for s in range(5)]
     # 4f. The fill's other knobs, one at a time, at the same settings (two fills each, round robin).
     out += [pack(prep, 1.0, s, dt=1e-6, pull_dt=2e-6, group="prep_fill") for s in (0, 1) for prep in FILL_CANDIDATES]
+    #     The slower pour moved escape by +29 % in two fills (1.6 sd): two more.
+    out += [pack("holdslow", 1.0, s, dt=1e-6, pull_dt=2e-6, group="prep_fill") for s in (2, 3)]
     out += [pack(REFERENCE_PREP, 1.0, s, dt=1e-6, pull_dt=2e-6, group="study_candidate") for s in range(5, 10)]
     # 5. Candidates for the presets, the seed spread, the rate and the preparation alone.
     out += [y10[1], fork(ref[1], 1.0, 2e-6, "reference"), fork(ref[1], 10.0, None, "dt")]
