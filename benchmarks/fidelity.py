@@ -577,14 +577,32 @@ def table(records: list[dict[str, Any]]) -> str:
             f"| {g(r.get('N_b_before_failure'), '{:.3f}')} | {g(r.get('F_w_at_escape'), '{:.2f}')} "
             f"| {g(r.get('TP0_at_F'), '{:.1f}')} | {_loads(r)} | {r['steps']:.3g} | {r['wall_s']:.0f} |")
     prep = preparation(records)
-    if prep["packings"] >= 3:
-        lines += ["", f"What the fill decides ({prep['packings']} independent full-stiffness packings, 40 N/s pulls): "
+    for key, n, what in (("quantities", prep["packings"], f"of the '{prep['prep']}' fill"),
+                         ("quantities_all_preps", prep["packings_all_preps"],
+                          f"of every fill together ({', '.join(prep['preps'])})")):
+        if n < 3:
+            continue
+        lines += ["", f"What the fill decides: {n} independent full-stiffness packings {what}, 40 N/s pulls; "
                       "Pearson r of F_pf with each quantity at rest, and its p-value.", "",
                   "| quantity at rest | r with first motion (p) | r with escape (p) | range over the packings |",
                   "|---|---|---|---|"]
-        for q in prep["quantities"]:
+        for q in prep[key]:
             lines.append(f"| {q['quantity']} | {q['r_first_motion']:+.2f} ({q['p_first_motion']:.3f}) | "
                          f"{q['r_escape']:+.2f} ({q['p_escape']:.3f}) | {q['min']:.4g} .. {q['max']:.4g} |")
+    if prep["fill_candidates"]:
+        lines += ["", "The fill's knobs one at a time, against the study's fill at the same settings (pour 1e-6 s, "
+                      "pull 2e-6 s at 40 N/s; group study_candidate):", "",
+                  "| fill | changed | fills | F_pf first / escape (F_0) | vs the study fill: first / escape "
+                  "(in sd of its fills) | phi | floor load (N) |", "|---|---|---|---|---|---|---|"]
+        for c in prep["fill_candidates"]:
+            f, e = c["F_pf_first_motion"], c["F_pf_escape"]
+            lines.append(f"| {c['prep']} | {', '.join(f'{k} = {v}' for k, v in c['overrides'].items())} | {c['n']} | "
+                         f"{f['mean']:.2f} / {e['mean']:.2f} | {100 * f['rel_diff']:+.1f} % ({f['diff_in_sd']:+.1f}) / "
+                         f"{100 * e['rel_diff']:+.1f} % ({e['diff_in_sd']:+.1f}) | {c['packing_fraction']['mean']:.4f} | "
+                         f"{c['floor_load']:.2f} |")
+        base = prep["fill_candidates"][0]["F_pf_escape"]
+        lines.append(f"| hold (the study's) | - | {prep['fill_candidates'][0]['n_reference']} | escape "
+                     f"{base['reference_mean']:.2f} (sd {base['reference_sd']:.2f}) | - | - | - |")
     return "\n".join(lines) + "\n"
 
 
@@ -602,9 +620,10 @@ AT_REST = ("beads_on_intruder", "intruder_floor_load", "side_wall_load", "floor_
 
 def preparation(records: list[dict[str, Any]]) -> dict[str, Any]:
     """Across independent full-stiffness packings (one record per fill: the packing run itself,
-    pulled at 40 N/s), how F_pf goes with each quantity at rest (Pearson r and its p-value)."""
-    from scipy import stats
-
+    pulled at 40 N/s), how F_pf goes with each quantity at rest (Pearson r and its p-value):
+    over the fills of the study's own preparation (:data:`REFERENCE_PREP`, like for like:
+    ``quantities``) and over every preparation together (``quantities_all_preps``: another
+    preparation can shift F_pf by other means, which hides what decides it within one)."""
     seen, fills = set(), []
     for r in records:
         if r["fork_of"] is None and r["youngs_scale"] == 1.0 and r["pull_rate"] == PACK_RATE:
@@ -613,7 +632,17 @@ def preparation(records: list[dict[str, Any]]) -> dict[str, Any]:
             if key not in seen:
                 seen.add(key)
                 fills.append(r)
-    out: dict[str, Any] = {"packings": len(fills), "variants": [r["variant"] for r in fills], "quantities": []}
+    same = [r for r in fills if r["prep"] == REFERENCE_PREP]
+    return {"packings": len(same), "variants": [r["variant"] for r in same], "prep": REFERENCE_PREP,
+            "quantities": _correlations(same), "packings_all_preps": len(fills),
+            "preps": sorted({r["prep"] for r in fills}), "quantities_all_preps": _correlations(fills),
+            "fill_candidates": fill_candidates(records)}
+
+
+def _correlations(fills: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    from scipy import stats
+
+    out = []
     fm = np.array([r["F_pf_first_motion"] for r in fills], float)
     es = np.array([r["F_pf_escape"] for r in fills], float)
     for q in AT_REST:
@@ -623,11 +652,12 @@ def preparation(records: list[dict[str, Any]]) -> dict[str, Any]:
             continue
         r1, p1 = stats.pearsonr(v[ok], fm[ok])
         r2, p2 = stats.pearsonr(v[ok], es[ok])
-        out["quantities"].append({"quantity": q, "n": int(ok.sum()), "r_first_motion": float(r1),
-                                  "p_first_motion": float(p1), "r_escape": float(r2), "p_escape": float(p2),
-                                  "min": float(v[ok].min()), "max": float(v[ok].max())})
-    out["fill_candidates"] = fill_candidates(records)
+        out.append({"quantity": q, "n": int(ok.sum()), "r_first_motion": float(r1),
+                    "p_first_motion": float(p1), "r_escape": float(r2), "p_escape": float(p2),
+                    "min": float(v[ok].min()), "max": float(v[ok].max())})
     return out
+
+
 
 
 def fill_candidates(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
