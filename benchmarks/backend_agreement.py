@@ -58,7 +58,8 @@ RATE, DT = 40.0, 2e-6
 #: Independent fills per backend, and their one time step.
 FILL_SEEDS, FILL_DT = range(5), 1e-6
 #: Compared between the backends' fills (Welch's t).
-COMPARED = ("F_pf_first_motion", "F_pf_escape", "packing_fraction", "n_beads", "coordination_number")
+COMPARED = ("F_pf_first_motion", "F_pf_escape", "packing_fraction", "n_beads", "coordination_number",
+            "floor_load", "intruder_floor_load", "beads_on_intruder", "side_wall_load")
 
 
 #: A neighbour skin (bead diameters, 2e-6 m) below the gaps that open between beads that bounce
@@ -106,9 +107,11 @@ def welch(a: list[float], b: list[float]) -> dict[str, float] | None:
         t = (mb - ma) / se
         p = float(2 * stats.t.sf(abs(t), dof))
     half = float(stats.t.ppf(0.975, dof)) * se if math.isfinite(dof) else 0.0
+    # the spreads too (Levene's test, median-centred: robust to a skewed sample)
+    levene = float(stats.levene(a, b).pvalue) if np.ptp(a) > 0 or np.ptp(b) > 0 else 1.0
     return {"mean_a": ma, "mean_b": mb, "diff": mb - ma, "rel_diff": (mb - ma) / ma if ma else math.nan,
             "se": se, "t": t, "dof": dof, "p": p, "ci95": [mb - ma - half, mb - ma + half], "n_a": len(a),
-            "n_b": len(b), "sd_a": float(np.std(a, ddof=1)), "sd_b": float(np.std(b, ddof=1))}
+            "n_b": len(b), "sd_a": float(np.std(a, ddof=1)), "sd_b": float(np.std(b, ddof=1)), "levene_p": levene}
 
 
 def fill_summary(records: list[dict[str, Any]]) -> dict[str, Any]:
@@ -117,7 +120,8 @@ def fill_summary(records: list[dict[str, Any]]) -> dict[str, Any]:
     by = {b: [r for r in fills if r["backend"] == b] for b in ("numba", "liggghts")}
     out: dict[str, Any] = {"summary": "independent_fills", "n_numba": len(by["numba"]), "n_liggghts": len(by["liggghts"])}
     for key in COMPARED:
-        vals = {b: [float(r[key]) for r in rs if r.get(key) is not None] for b, rs in by.items()}
+        vals = {b: [float(v) for r in rs if (v := r.get(key, (r.get("stress_state_N") or {}).get(key))) is not None]
+                for b, rs in by.items()}  # (the loads at rest are in the record's stress state)
         out[key] = welch(vals["numba"], vals["liggghts"])
     return out
 
@@ -197,13 +201,13 @@ def table(records: list[dict[str, Any]], summary: dict[str, Any] | None = None) 
     if summary and any(summary.get(k) for k in COMPARED):
         lines += ["", f"LIGGGHTS minus Numba over the fills ({summary['n_liggghts']} against {summary['n_numba']}; "
                       "Welch's t):", "", "| quantity | Numba mean (sd) | LIGGGHTS mean (sd) | difference | 95 % interval "
-                      "| t | dof | p |", "|---|---|---|---|---|---|---|---|"]
+                      "| t | dof | p | spreads differ: Levene p |", "|---|---|---|---|---|---|---|---|---|"]
         for key in COMPARED:
             w = summary.get(key)
             if w:
                 lines.append(f"| {key} | {w['mean_a']:.4g} ({w['sd_a']:.2g}) | {w['mean_b']:.4g} ({w['sd_b']:.2g}) | "
                              f"{w['diff']:+.3g} ({100 * w['rel_diff']:+.1f} %) | {w['ci95'][0]:+.3g} .. "
-                             f"{w['ci95'][1]:+.3g} | {w['t']:.2f} | {w['dof']:.1f} | {w['p']:.2f} |")
+                             f"{w['ci95'][1]:+.3g} | {w['t']:.2f} | {w['dof']:.1f} | {w['p']:.2f} | {w['levene_p']:.3f} |")
     return "\n".join(lines)
 
 

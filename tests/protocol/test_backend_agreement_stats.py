@@ -26,7 +26,11 @@ def test_welch_matches_scipy_and_its_interval_covers_the_difference():
     assert far["p"] < 0.05 and far["ci95"][0] > 0
     assert ba.welch([1.0], [2.0, 3.0]) is None
     same = ba.welch([4.6, 4.6], [4.6, 4.6])
-    assert same["p"] == 1.0 and same["diff"] == 0.0
+    assert same["p"] == 1.0 and same["diff"] == 0.0 and same["levene_p"] == 1.0
+    # the spreads: Levene's test (median-centred), a wide sample against a narrow one
+    assert w["levene_p"] == pytest.approx(stats.levene(a, b).pvalue, rel=1e-12)
+    wide = ba.welch([1.0, 5.0, -2.0, 3.0, 0.0, 4.0], [1.0, 1.1, 0.9, 1.05, 0.95, 1.0])
+    assert wide["levene_p"] < 0.05
 
 
 def _fill(backend, seed, esc):
