@@ -698,8 +698,9 @@ def plot(records: list[dict[str, Any]], path: Path) -> None:
     if not pts:
         return
     groups = sorted({r["group"] for r in pts})
-    colours = dict(zip(groups, plt.cm.viridis(np.linspace(0, 0.9, len(groups)))))
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=False, constrained_layout=True)
+    # categories, not a scale: a qualitative map, one distinct colour per group
+    colours = dict(zip(groups, plt.cm.tab20(np.linspace(0, 1, max(len(groups), 2)))))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), sharey=False, constrained_layout=True)
     for ax, key, title in zip(axes, (prefix + "F_pf_first_motion", prefix + "F_pf_escape"), ("first motion", "escape")):
         for grp in groups:
             sel = [r for r in pts if r["group"] == grp and r.get(key) is not None]
@@ -711,7 +712,7 @@ def plot(records: list[dict[str, Any]], path: Path) -> None:
         ax.set_xlabel("cost: time steps of the run (a fork: its pull only)")
         ax.set_ylabel(f"deviation of F_pf at {title} (%)")
         ax.set_title(f"F_pf at {title} against {against}", fontsize=9)
-    axes[1].legend(fontsize=8, loc="best")
+    axes[1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0))  # outside: no point hidden
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
