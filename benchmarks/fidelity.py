@@ -490,6 +490,10 @@ def report(variants: list[Variant], runs: Path, out: Path = RESULTS) -> list[dic
                 print(f"fidelity: cannot measure {v.name}: {type(exc).__name__}: {exc}", flush=True)
         elif v.name in old:
             records.append(old[v.name])  # measured earlier (its run files may be elsewhere now)
+    # Records of variants this plan does not know (an orchestrator started with an older plan, or
+    # a variant since renamed) are kept, not dropped: a report only ever adds what it measured.
+    known = {v.name for v in variants}
+    records += [r for name, r in old.items() if name not in known]
     _deviations(records)
     out.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(records, indent=1, default=float) + "\n")

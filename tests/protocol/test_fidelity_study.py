@@ -3,6 +3,7 @@ exported small still forks."""
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from pathlib import Path
@@ -116,3 +117,17 @@ def test_fill_candidates_against_the_study_fill():
     esc = row["F_pf_escape"]
     assert esc["mean"] == 50.0 and esc["reference_mean"] == 40.0 and esc["rel_diff"] == pytest.approx(0.25)
     assert esc["diff_in_sd"] == pytest.approx(10.0 / math.sqrt(32.0))  # sd of 36, 44
+
+
+def test_a_report_keeps_records_its_plan_does_not_know(tmp_path, monkeypatch):
+    """An orchestrator started with an older plan must not drop the records of newer variants."""
+    for name in ("_into_benchmarks_md", "plot"):
+        monkeypatch.setattr(fidelity, name, lambda *a, **k: None)
+    monkeypatch.setattr(fidelity, "table", lambda records: "")  # (the tables need full records)
+    foreign = {"variant": "pack_future_Y1_dt1e-6_s0", "group": "future", "prep": "hold", "youngs_scale": 1.0,
+               "dt": 1e-6, "run_dt": 1e-6, "pull_rate": 40.0, "seed": 0, "fork_of": None, "F_pf_first_motion": 30.0,
+               "F_pf_escape": 35.0, "wall_s": 1.0, "steps": 10, "full_fidelity": False}
+    (tmp_path / "fidelity.json").write_text(json.dumps([foreign]))
+    records = fidelity.report([], tmp_path / "runs", out=tmp_path)
+    assert [r["variant"] for r in records] == [foreign["variant"]]
+    assert json.loads((tmp_path / "fidelity.json").read_text())[0]["variant"] == foreign["variant"]
