@@ -120,8 +120,7 @@ def fill_summary(records: list[dict[str, Any]]) -> dict[str, Any]:
     by = {b: [r for r in fills if r["backend"] == b] for b in ("numba", "liggghts")}
     out: dict[str, Any] = {"summary": "independent_fills", "n_numba": len(by["numba"]), "n_liggghts": len(by["liggghts"])}
     for key in COMPARED:
-        vals = {b: [float(v) for r in rs if (v := r.get(key, (r.get("stress_state_N") or {}).get(key))) is not None]
-                for b, rs in by.items()}  # (the loads at rest are in the record's stress state)
+        vals = {b: [float(v) for r in rs if (v := fd.at_rest(r, key)) is not None] for b, rs in by.items()}
         out[key] = welch(vals["numba"], vals["liggghts"])
     return out
 

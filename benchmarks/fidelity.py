@@ -65,27 +65,22 @@ VALIDATED_PULL_DTS = {
 }
 
 #: Preparations (fill and relaxation) as config overrides of the reference preset.
+#: The demo's pour and rest criterion at full stiffness; the intruder is free.
+_FREE = {"fill.mass_flow_rate": 1.0, "relax.ke_threshold": 1e-5, "relax.max_time": 1.0, "relax.rattler_wait": 0.02}
+#: The same, the intruder held on the floor (one extra weight) until the pull: the study's fill.
+_HOLD = {**_FREE, "fill.hold_intruder": 1.0}
 PREPS: dict[str, dict[str, Any]] = {
-    # The demo's pour and rest criterion at full stiffness; the intruder is free.
-    "free": {"fill.mass_flow_rate": 1.0, "relax.ke_threshold": 1e-5, "relax.max_time": 1.0,
-             "relax.rattler_wait": 0.02},
-    # The same, the intruder held on the floor (one extra weight) until the pull.
-    "hold": {"fill.mass_flow_rate": 1.0, "relax.ke_threshold": 1e-5, "relax.max_time": 1.0,
-             "relax.rattler_wait": 0.02, "fill.hold_intruder": 1.0},
+    "free": _FREE,
+    "hold": _HOLD,
     # The reference preset's own slower pour and stricter rest (0.5 kg/s, 1e-6 m_b g d, 3 s).
     "slowfill": {},
     # "hold" without the trim: pour the number of beads that settles to about H (2,465-2,480 in
     # the held full-stiffness packings), so no overburden is taken away at once.
-    "holdnotrim": {"fill.mass_flow_rate": 1.0, "relax.ke_threshold": 1e-5, "relax.max_time": 1.0,
-                   "relax.rattler_wait": 0.02, "fill.hold_intruder": 1.0, "relax.trim": False,
-                   "fill.n_beads": 2475},
-}
-# The study's fill with one thing changed at a time (issue 10, item 3), against "hold" at the same
-# settings (group study_candidate): half the mass flow; a stricter and longer rest (the reference
-# preset's: 1e-6 m_b g d, up to 3 s, rattlers waited for 0.05 s); beads inserted from higher up
-# and faster (gap 1 D_i above H instead of 0.3, 1 m/s instead of 0.5).
-_HOLD = PREPS["hold"]
-PREPS |= {
+    "holdnotrim": {**_HOLD, "relax.trim": False, "fill.n_beads": 2475},
+    # The study's fill with one thing changed at a time (issue 10, item 3), against "hold" at the
+    # same settings (group study_candidate): half the mass flow; a stricter and longer rest (the
+    # reference preset's: 1e-6 m_b g d, up to 3 s, rattlers waited for 0.05 s); beads inserted
+    # from higher up and faster (gap 1 D_i above H instead of 0.3, 1 m/s instead of 0.5).
     "holdslow": {**_HOLD, "fill.mass_flow_rate": 0.5},
     "holdstrict": {**_HOLD, "relax.ke_threshold": 1e-6, "relax.max_time": 3.0, "relax.rattler_wait": 0.05},
     "holdhigh": {**_HOLD, "fill.insert_gap": 1.0, "fill.insert_speed": 1.0},
@@ -622,6 +617,12 @@ AT_REST = ("beads_on_intruder", "intruder_floor_load", "side_wall_load", "floor_
            "n_beads", "coordination_number")
 
 
+def at_rest(r: dict[str, Any], key: str) -> Any:
+    """A quantity of the packing at rest from a record: a load (its ``stress_state_N``) or a
+    top-level field (packing fraction, beads, coordination number); None if absent."""
+    return (r.get("stress_state_N") or {}).get(key, r.get(key))
+
+
 def preparation(records: list[dict[str, Any]]) -> dict[str, Any]:
     """Across independent full-stiffness packings (one record per fill: the packing run itself,
     pulled at 40 N/s), how F_pf goes with each quantity at rest (Pearson r and its p-value):
@@ -650,7 +651,7 @@ def _correlations(fills: list[dict[str, Any]]) -> list[dict[str, Any]]:
     fm = np.array([r["F_pf_first_motion"] for r in fills], float)
     es = np.array([r["F_pf_escape"] for r in fills], float)
     for q in AT_REST:
-        v = np.array([(r.get("stress_state_N") or {}).get(q, r.get(q, math.nan)) for r in fills], float)
+        v = np.array([math.nan if (x := at_rest(r, q)) is None else x for r in fills], float)
         ok = np.isfinite(v) & np.isfinite(fm) & np.isfinite(es)
         if ok.sum() < 3 or np.ptp(v[ok]) == 0:
             continue
@@ -660,8 +661,6 @@ def _correlations(fills: list[dict[str, Any]]) -> list[dict[str, Any]]:
                     "p_first_motion": float(p1), "r_escape": float(r2), "p_escape": float(p2),
                     "min": float(v[ok].min()), "max": float(v[ok].max())})
     return out
-
-
 
 
 def fill_candidates(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -683,7 +682,7 @@ def fill_candidates(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
             row[key] = {"mean": float(np.mean(got)), "reference_mean": float(np.mean(ref)), "reference_sd": sd,
                         "rel_diff": float(np.mean(got) / np.mean(ref) - 1),
                         "diff_in_sd": float((np.mean(got) - np.mean(ref)) / sd) if sd > 0 else math.nan}
-        row["floor_load"] = _mean([{"v": (r.get("stress_state_N") or {}).get("floor_load")} for r in rs], "v")
+        row["floor_load"] = float(np.mean([x for r in rs if (x := at_rest(r, "floor_load")) is not None] or [math.nan]))
         out.append(row)
     return out
 

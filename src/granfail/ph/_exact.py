@@ -191,8 +191,7 @@ def _search_keys(a, b):
     birth, one of a nearby pair often finds the gap the other left. Measured on the real run's
     consecutive pairs (work units with certificates), against rows then columns: slabs 1-4 need
     49-60 % less in the median (slab0 31 %), the worst pair of a slab about as much or less
-    (slab3 1.4x more); the
-    far slab pairs (10 F_0 apart) up to 3x more, inside the bound. Taking the line points by
+    (slab3 1.4x more); the far slab pairs (10 F_0 apart) up to 3x more, inside the bound. Taking the line points by
     birth across both sides too (off-line first) was as good in the median but up to 4x worse
     on the worst pair. On the whole bed (about 75 off-line points a side, against 13 on a slab)
     the late pairs need up to 1.5x more (28 -> 29: 29M units, its bound 30M), hence the limit.
