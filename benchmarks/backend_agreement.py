@@ -67,6 +67,9 @@ COMPARED = ("F_pf_first_motion", "F_pf_escape", "packing_fraction", "n_beads", "
 #: neighbour list (tests/backends/test_liggghts_long.py), so its default skin (0.2 R) lets a
 #: re-formed contact start from the old spring; the Numba backend does not depend on the skin.
 SMALL_SKIN = 4e-4
+#: Name tag of the LIGGGHTS runs made after the backend zeroes a separated pair's history
+#: (``script.CONTACT_DISTANCE_FACTOR``; tests/backends/test_liggghts_long.py).
+FIXED_TAG = "cdf"
 
 
 def _engine_fork(source: fd.Variant, backend: str, zero_history: bool, tag: str, **overrides: Any) -> fd.Variant:
@@ -87,7 +90,20 @@ def plan() -> list[fd.Variant]:
     for s in FILL_SEEDS:
         out += [fd.pack(fd.REFERENCE_PREP, 1.0, s, dt=FILL_DT, group="prep_dt"),
                 fd.pack(fd.REFERENCE_PREP, 1.0, s, dt=FILL_DT, group="independent_fills", backend="liggghts")]
+    # After the fix of the stale history (contact_distance_factor, 2026-12-17): the same pulls
+    # and fills on LIGGGHTS again, under names of their own
+    for s in SEEDS:
+        out.append(_engine_fork(fd.pack(fd.REFERENCE_PREP, 1.0, s), "liggghts", True, f"lig_{FIXED_TAG}"))
+    for s in FILL_SEEDS:
+        v = fd.pack(fd.REFERENCE_PREP, 1.0, s, dt=FILL_DT, group="independent_fills", backend="liggghts")
+        out.append(dataclasses.replace(v, name=f"{v.name}_{FIXED_TAG}"))
     return out
+
+
+def stale_history(variant: str, backend: str) -> bool:
+    """Whether a run had LIGGGHTS 3.8.0's stale shear history (the LIGGGHTS runs made before the
+    backend set ``contact_distance_factor``; those with the 2e-6 m skin had little of it)."""
+    return backend == "liggghts" and not variant.endswith(FIXED_TAG)
 
 
 def welch(a: list[float], b: list[float]) -> dict[str, float] | None:
@@ -114,11 +130,14 @@ def welch(a: list[float], b: list[float]) -> dict[str, float] | None:
             "n_b": len(b), "sd_a": float(np.std(a, ddof=1)), "sd_b": float(np.std(b, ddof=1)), "levene_p": levene}
 
 
-def fill_summary(records: list[dict[str, Any]]) -> dict[str, Any]:
-    """LIGGGHTS fills against Numba fills, quantity by quantity (Welch: b = LIGGGHTS, a = Numba)."""
+def fill_summary(records: list[dict[str, Any]], stale: bool = False) -> dict[str, Any]:
+    """LIGGGHTS fills against Numba fills, quantity by quantity (Welch: b = LIGGGHTS, a = Numba):
+    the LIGGGHTS fills made after the history fix, or (``stale``) those made before it."""
     fills = [r for r in records if not r["same_packing"]]
-    by = {b: [r for r in fills if r["backend"] == b] for b in ("numba", "liggghts")}
-    out: dict[str, Any] = {"summary": "independent_fills", "n_numba": len(by["numba"]), "n_liggghts": len(by["liggghts"])}
+    by = {"numba": [r for r in fills if r["backend"] == "numba"],
+          "liggghts": [r for r in fills if r["backend"] == "liggghts" and r.get("stale_history", True) == stale]}
+    out: dict[str, Any] = {"summary": "independent_fills" + ("_stale_history" if stale else ""),
+                           "n_numba": len(by["numba"]), "n_liggghts": len(by["liggghts"])}
     for key in COMPARED:
         vals = {b: [float(v) for r in rs if (v := fd.at_rest(r, key)) is not None] for b, rs in by.items()}
         out[key] = welch(vals["numba"], vals["liggghts"])
@@ -141,7 +160,8 @@ def report(variants: list[fd.Variant], runs: Path) -> list[dict[str, Any]]:
             continue
         r = dict(fd.measured_elsewhere(runs, v) or fd.measure(runs, v))
         same = v.source is not None
-        r |= {"backend": v.backend, "zero_history": v.zero_history, "same_packing": same}
+        r |= {"backend": v.backend, "zero_history": v.zero_history, "same_packing": same,
+              "stale_history": stale_history(v.name, v.backend)}
         if not same:
             records.append(r)
             continue
@@ -159,10 +179,12 @@ def report(variants: list[fd.Variant], runs: Path) -> list[dict[str, Any]]:
         ctl = by.get(r["variant"].rsplit("__", 1)[0] + "__nb_h0") if same else None
         for key in ("F_pf_first_motion", "F_pf_escape"):
             r[f"dev_{key}_vs_numba_h0"] = (r[key] / ctl[key] - 1) if ctl and ctl.get(key) and r.get(key) else None
+    for r in records:  # records kept from before the field existed
+        r.setdefault("stale_history", stale_history(r["variant"], r["backend"]))
     RESULTS.mkdir(exist_ok=True)
-    summary = fill_summary(records)
-    path.write_text(json.dumps(records + [summary], indent=1, default=float) + "\n")
-    _write_table(records, summary)
+    summaries = [fill_summary(records), fill_summary(records, stale=True)]
+    path.write_text(json.dumps(records + summaries, indent=1, default=float) + "\n")
+    _write_table(records, summaries)
     return records
 
 
@@ -170,37 +192,42 @@ def _pct(x: Any) -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:+.1f} %"
 
 
-def table(records: list[dict[str, Any]], summary: dict[str, Any] | None = None) -> str:
+def table(records: list[dict[str, Any]], summaries: list[dict[str, Any]] = ()) -> str:
     lines = ["Same packing (full stiffness, held-intruder fill, 40 N/s, dt 2e-6 s), F_pf in F_0 of the packing:", "",
-             "| pull | backend | history | F_pf first / escape | with history (same pull) | LIGGGHTS vs Numba h0 "
+             "| pull | backend | history | stale LIGGGHTS history | F_pf first / escape | with history (same pull) | LIGGGHTS vs Numba h0 "
              "(first / escape) | N_b before | steps | wall (s) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in (r for r in records if r["same_packing"]):
         wh = (f"{r['with_history_F_pf_first_motion']:.2f} / {r['with_history_F_pf_escape']:.2f}"
               if r.get("with_history_F_pf_escape") else "-")
         lines.append(
             f"| {r['variant']} | {r['backend']} | {'zero' if r['zero_history'] else 'kept'} | "
-            f"{r['F_pf_first_motion']:.2f} / {r['F_pf_escape']:.2f} | {wh} | "
+            f"{_stale(r)} | {r['F_pf_first_motion']:.2f} / {r['F_pf_escape']:.2f} | {wh} | "
             f"{_pct(r.get('dev_F_pf_first_motion_vs_numba_h0'))} / {_pct(r.get('dev_F_pf_escape_vs_numba_h0'))} | "
             f"{r.get('N_b_before_failure', float('nan')):.3f} | {r['steps']:.3g} | {r['wall_s']:.0f} |")
     fills = [r for r in records if not r["same_packing"]]
     if fills:
         lines += ["", f"Independent fills (full stiffness, held-intruder fill, dt {fd._fmt(FILL_DT)} s throughout, "
                       "40 N/s; forces in F_0):", "",
-                  "| run | backend | seed | phi | beads | Z | floor / intruder-floor / side-wall load (N) | "
-                  "F_pf first / escape | steps | wall (s) | cpu |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| run | backend | stale LIGGGHTS history | seed | phi | beads | Z | floor / intruder-floor / side-wall load (N) | "
+                  "F_pf first / escape | steps | wall (s) | cpu |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in sorted(fills, key=lambda r: (r["backend"], r["seed"])):
             st = r.get("stress_state_N") or {}
             lines.append(
-                f"| {r['variant']} | {r['backend']} | {r['seed']} | {r['packing_fraction']:.4f} | {r['n_beads']} | "
+                f"| {r['variant']} | {r['backend']} | {_stale(r)} | {r['seed']} | {r['packing_fraction']:.4f} | {r['n_beads']} | "
                 f"{r.get('coordination_number', float('nan')):.2f} | {st.get('floor_load', float('nan')):.2f} / "
                 f"{st.get('intruder_floor_load', float('nan')):.2f} / {st.get('side_wall_load', float('nan')):.2f} | "
                 f"{r['F_pf_first_motion']:.2f} / {r['F_pf_escape']:.2f} | {r['steps']:.3g} | {r['wall_s']:.0f} | "
                 f"{r.get('cpu', '-')} |")
-    if summary and any(summary.get(k) for k in COMPARED):
-        lines += ["", f"LIGGGHTS minus Numba over the fills ({summary['n_liggghts']} against {summary['n_numba']}; "
-                      "Welch's t):", "", "| quantity | Numba mean (sd) | LIGGGHTS mean (sd) | difference | 95 % interval "
-                      "| t | dof | p | spreads differ: Levene p |", "|---|---|---|---|---|---|---|---|---|"]
+    for summary in summaries:
+        if not any(summary.get(k) for k in COMPARED):
+            continue
+        which = ("made before the fix, with LIGGGHTS's stale history" if summary["summary"].endswith("stale_history")
+                 else "with the history fix")
+        lines += ["", f"LIGGGHTS minus Numba over the fills ({summary['n_liggghts']} LIGGGHTS fills {which}, against "
+                      f"{summary['n_numba']}; Welch's t):", "", "| quantity | Numba mean (sd) | LIGGGHTS mean (sd) | "
+                      "difference | 95 % interval | t | dof | p | spreads differ: Levene p |",
+                  "|---|---|---|---|---|---|---|---|---|"]
         for key in COMPARED:
             w = summary.get(key)
             if w:
@@ -210,13 +237,19 @@ def table(records: list[dict[str, Any]], summary: dict[str, Any] | None = None) 
     return "\n".join(lines)
 
 
-def _write_table(records: list[dict[str, Any]], summary: dict[str, Any] | None = None) -> None:
+def _stale(r: dict[str, Any]) -> str:
+    if r["backend"] != "liggghts":
+        return "-"
+    return "yes" if r.get("stale_history") else "no (fixed)"
+
+
+def _write_table(records: list[dict[str, Any]], summaries: list[dict[str, Any]] = ()) -> None:
     doc = RESULTS.parent.parent / "BENCHMARKS.md"
     text = doc.read_text()
     if MARK in text and END in text:
         head, _, rest = text.partition(MARK)
         _, _, tail = rest.partition(END)
-        doc.write_text(head + MARK + "\n" + table(records, summary) + "\n" + END + tail)
+        doc.write_text(head + MARK + "\n" + table(records, summaries) + "\n" + END + tail)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -237,7 +270,7 @@ def main(argv: list[str] | None = None) -> int:
         chosen = [v for v in variants if any(fnmatch.fnmatch(v.name, p) for p in args.only)]
         fd.execute(chosen, args.runs, args.jobs, on_done=lambda: report(variants, args.runs))
     records = report(variants, args.runs)
-    print(table(records, fill_summary(records)))
+    print(table(records, [fill_summary(records), fill_summary(records, stale=True)]))
     return 0
 
 

@@ -102,7 +102,12 @@ def test_pair_contacts_are_consistent_with_the_geometry(packed):
     d = np.linalg.norm(snap.positions[c.i] - snap.positions[c.j], axis=1)
     assert np.allclose(c.overlap, snap.radii[c.i] + snap.radii[c.j] - d, rtol=0, atol=1e-15)
     n = (snap.positions[c.i] - snap.positions[c.j]) / d[:, None]   # from j to i
-    assert np.all(np.einsum("ij,ij->i", c.normal_force, n) > 0)     # repulsive on i
+    fn = np.einsum("ij,ij->i", c.normal_force, n)
+    # repulsive on i, except where the damping outweighs the spring at the end of a contact
+    # (SPEC section 2 and LIGGGHTS both let it pull: limit_damping is off), which only a pair
+    # moving apart can do
+    v_apart = np.einsum("ij,ij->i", snap.velocities[c.i] - snap.velocities[c.j], n)
+    assert np.mean(fn > 0) > 0.95 and np.all(v_apart[fn <= 0] > 0)
     assert np.allclose(np.einsum("ij,ij->i", c.tangential_force, n), 0.0,
                        atol=1e-9 * np.abs(c.normal_force).max())
     mu = 0.40

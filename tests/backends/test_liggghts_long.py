@@ -14,12 +14,13 @@ Hertz normal forces, then it slides with m dv/dt = F - mu (N_floor + N_lid) and 
 I dw/dt = mu R (N_floor - N_lid) = mu R m g.
 
 A small column, relaxed, loaded slowly from below by a force on the intruder rising from zero:
-many sticking contacts loaded over 50,000 steps. With a neighbour skin smaller than the gaps
-that open between bouncing beads the engines agree to 1e-8 m on every bead; with the default
-skin they do not, and the two-bead test at the end says why: LIGGGHTS 3.8.0 keeps the shear
-history of a pair that has come apart for as long as the pair stays in its neighbour list, so
-the next contact of the same two beads starts from the old spring. The Numba backend starts it
-from zero, as the model says, whatever its skin (docs/liggghts.md, "Where the engines differ").
+many sticking contacts loaded over 50,000 steps, and a few pairs that part and meet again. The
+engines agree to round-off on every bead, at a small skin and at the default one. That needs
+the backend's ``contact_distance_factor``: LIGGGHTS 3.8.0 as shipped keeps the shear history of
+a pair that has come apart for as long as the pair stays in its neighbour list, so the next
+contact of the same two beads starts from the old spring (the two-bead test at the end; the
+column's beads then differ by 1e-9 m, 1e-7 of the wall load). The Numba backend starts it from
+zero, as the model says, whatever its skin (docs/liggghts.md, "Where the engines differed").
 """
 
 from __future__ import annotations
@@ -169,14 +170,17 @@ def _loaded(backend: str, scene: Scene, skin: float) -> list[tuple[np.ndarray, f
     return rows
 
 
-def test_small_column_loaded_slowly_from_below(relaxed_column):
+@pytest.mark.parametrize("skin", [SMALL_SKIN, None], ids=["small_skin", "default_skin"])
+def test_small_column_loaded_slowly_from_below(relaxed_column, skin):
     scene = relaxed_column
     k = scene.index_of("intruder")
-    lig, num = _loaded("liggghts", scene, SMALL_SKIN), _loaded("numba", scene, SMALL_SKIN)
+    lig, num = _loaded("liggghts", scene, skin), _loaded("numba", scene, skin)
     for (pl, wl), (pn, wn) in zip(lig, num):
-        assert np.abs(pn - pl).max() < 1e-8, "a bead moved differently"  # (measured 8e-10; 3e-7 at the default skin)
-        assert abs(pn[k, 2] - pl[k, 2]) < 1e-11  # the intruder (4e-13; 2e-11 at the default skin)
-        assert abs(wn - wl) < 1e-7 * abs(wl)  # the walls' load (3e-9; 1e-7)
+        # measured 6e-16 m, 2e-17 m and 1.5e-12 N of 2 N at either skin; LIGGGHTS as shipped
+        # (contact_distance_factor 1): 1.3e-9 m, 2.5e-12 m and 3.7e-7 N at the default skin
+        assert np.abs(pn - pl).max() < 1e-13, "a bead moved differently"
+        assert abs(pn[k, 2] - pl[k, 2]) < 1e-15  # the intruder
+        assert abs(wn - wl) < 1e-10 * abs(wl)  # the walls' load
     rise = num[-1][0][k, 2] - scene.bodies.positions[k, 2]
     assert 0.0 < rise < 1e-4 * scene.bodies.radii[k]  # the column holds: a creep, no failure
 
@@ -229,11 +233,23 @@ def test_a_pair_that_comes_apart_meets_again_without_its_old_history():
     assert np.array_equal(num, motion[("numba", default)])
     assert np.array_equal(shear[("numba", 1e-6)], shear[("numba", default)])
     assert 0.0 < np.linalg.norm(shear[("numba", 1e-6)]) < 5e-8
-    # LIGGGHTS with the pair out of its neighbour list while apart: the same history, the same motion
-    np.testing.assert_allclose(shear[("liggghts", 1e-6)], shear[("numba", 1e-6)], rtol=1e-9, atol=1e-18)
-    assert np.abs(motion[("liggghts", 1e-6)] - num).max() < 1e-11 * scale
-    # ... and with the pair kept in the list, the new contact starts from the old one's spring
-    # (6e-7 m: LIGGGHTS 3.8.0), and the motion departs. If this starts to fail, LIGGGHTS has
-    # changed: update docs/liggghts.md ("Where the engines differ") and backend_agreement's notes.
-    assert np.linalg.norm(shear[("liggghts", default)]) > 10 * np.linalg.norm(shear[("numba", 1e-6)])
-    assert np.abs(motion[("liggghts", default)] - num).max() > 1e-3 * scale
+    # LIGGGHTS, the pair out of its neighbour list while apart (small skin) or kept in it
+    # (default skin): the same history and the same motion as Numba
+    for skin in (1e-6, default):
+        np.testing.assert_allclose(shear[("liggghts", skin)], shear[("numba", 1e-6)], rtol=1e-9, atol=1e-18)
+        assert np.abs(motion[("liggghts", skin)] - num).max() < 1e-11 * scale
+
+
+def test_liggghts_as_shipped_keeps_a_separated_pairs_history(monkeypatch):
+    """What the backend's ``contact_distance_factor`` is for: without it (LIGGGHTS's default, 1)
+    the pair's second contact starts from the first one's spring (6.3e-7 m: the first contact's
+    last 6.1e-7 m plus one step's 2.0e-8 m) and the motion departs (0.27 m/s). If this starts to
+    fail, LIGGGHTS has changed: the factor may no longer be needed (docs/liggghts.md)."""
+    numba_or_skip()
+    from granfail.backends.liggghts import script
+
+    fresh = np.linalg.norm(_shear_at_second_contact("numba", None))
+    num = _after_rebounds("numba", None)
+    monkeypatch.setattr(script, "CONTACT_DISTANCE_FACTOR", 1.0)
+    assert np.linalg.norm(_shear_at_second_contact("liggghts", None)) > 10 * fresh
+    assert np.abs(_after_rebounds("liggghts", None) - num).max() > 1e-3 * np.abs(num).max()

@@ -33,8 +33,9 @@ def test_welch_matches_scipy_and_its_interval_covers_the_difference():
     assert wide["levene_p"] < 0.05
 
 
-def _fill(backend, seed, esc):
-    return {"variant": f"f{seed}_{backend}", "backend": backend, "seed": seed, "same_packing": False,
+def _fill(backend, seed, esc, stale=False):
+    return {"variant": f"f{seed}_{backend}{'_old' if stale else ''}", "backend": backend, "seed": seed,
+            "same_packing": False, "stale_history": stale and backend == "liggghts",
             "packing_fraction": 0.563 + 0.001 * seed, "n_beads": 2470 + seed, "coordination_number": 4.6,
             "stress_state_N": {"floor_load": 7.7, "intruder_floor_load": 2.0, "side_wall_load": -0.5},
             "F_pf_first_motion": esc - 5, "F_pf_escape": esc, "steps": 1e6, "wall_s": 600.0, "cpu": "x"}
@@ -43,8 +44,22 @@ def _fill(backend, seed, esc):
 def test_fill_summary_and_table_compare_the_backends_fill_for_fill():
     recs = [_fill("numba", s, e) for s, e in enumerate([40.0, 44.0, 38.0])]
     recs += [_fill("liggghts", s, e) for s, e in enumerate([41.0, 47.0, 36.0])]
+    recs += [_fill("liggghts", s, e, stale=True) for s, e in enumerate([30.0, 33.0])]
     summ = ba.fill_summary(recs)
-    assert summ["n_numba"] == 3 and summ["n_liggghts"] == 3
+    assert summ["n_numba"] == 3 and summ["n_liggghts"] == 3  # the fills made with the history fix
     assert summ["F_pf_escape"]["diff"] == pytest.approx(np.mean([41, 47, 36]) - np.mean([40, 44, 38]))
-    text = ba.table(recs, summ)
-    assert "Welch" in text and "| F_pf_escape |" in text and sum(f"| f{s}_" in text for s in range(3)) == 3 and text.count("_liggghts |") == 3
+    old = ba.fill_summary(recs, stale=True)
+    assert old["summary"] == "independent_fills_stale_history" and old["n_liggghts"] == 2
+    assert old["F_pf_escape"]["diff"] == pytest.approx(31.5 - np.mean([40, 44, 38]))
+    text = ba.table(recs, [summ, old])
+    assert "Welch" in text and text.count("| F_pf_escape |") == 2
+    assert sum(f"| f{s}_" in text for s in range(3)) == 3 and text.count("_liggghts |") == 3
+    assert text.count("_liggghts_old |") == 2 and text.count("| yes |") == 2 and text.count("| no (fixed) |") == 3
+
+
+def test_which_liggghts_runs_had_the_stale_history():
+    assert ba.stale_history("pack_hold_Y1_dt1e-6_s0_lig", "liggghts")
+    assert ba.stale_history("pack_hold_Y1_dt5e-7_s0__r40_dt2e-6__lig_skin", "liggghts")
+    assert not ba.stale_history("pack_hold_Y1_dt1e-6_s0_lig_cdf", "liggghts")
+    assert not ba.stale_history("pack_hold_Y1_dt5e-7_s1__r40_dt2e-6__lig_cdf", "liggghts")
+    assert not ba.stale_history("pack_hold_Y1_dt1e-6_s0", "numba")

@@ -37,6 +37,16 @@ MIN_RESTITUTION = 0.05
 _UNUSED_FRICTION = 0.0
 _UNUSED_RESTITUTION = 0.5
 
+#: ``neigh_modify contact_distance_factor``: LIGGGHTS 3.8.0 zeroes a bead pair's shear history
+#: (its tangential model's "surfaces close" branch) only for a pair closer than this factor times
+#: the radius sum; at its default of 1 no pair is ever that close without touching, so a pair
+#: that comes apart keeps its old spring for as long as it stays in the neighbour list and starts
+#: its next contact from it (docs/liggghts.md, "Where the engines differ"). Any factor above 1
+#: gives the model's semantics, the history zeroed the step the contact opens, as long as no pair
+#: crosses the zone, (factor - 1) times the radius sum, in one step: 0.1 mm for two 5 mm beads,
+#: 100 m/s at dt = 1e-6 s. The neighbour cutoff grows by the same zone (2 % of the radius).
+CONTACT_DISTANCE_FACTOR = 1.02
+
 
 def material_types(scene: Scene) -> dict[str, int]:
     """Material name -> LIGGGHTS atom type (1-based).
@@ -118,7 +128,7 @@ def physics(scene: Scene, dt: float, skin: float) -> list[str]:
     n = len(mats)
     out = [
         line("neighbor", num(skin, "skin"), "bin"),
-        line("neigh_modify delay 0"),
+        line("neigh_modify delay 0 contact_distance_factor", num(CONTACT_DISTANCE_FACTOR, "contact distance factor")),
         # LIGGGHTS refuses Young's moduli outside [5e6, 1e9] Pa in SI units unless told that
         # particles may be hard (real glass, steel) or soft (softened scenes for cheap runs).
         line("hard_particles yes"),
