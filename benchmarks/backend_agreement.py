@@ -43,6 +43,7 @@ import fnmatch
 import json
 import math
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +51,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import fidelity as fd  # noqa: E402
+import machine  # noqa: E402
 
 RESULTS = fd.RESULTS
 MARK, END = "<!-- backend-agreement -->", "<!-- /backend-agreement -->"
@@ -252,6 +254,69 @@ def _write_table(records: list[dict[str, Any]], summaries: list[dict[str, Any]] 
         doc.write_text(head + MARK + "\n" + table(records, summaries) + "\n" + END + tail)
 
 
+# ---------------------------------------------------------------- the shallow probe of one load
+PROBE = RESULTS / "backend_agreement_probe.json"
+#: Run-folder prefix -> (backend, skin in bead diameters or "auto", stale LIGGGHTS history).
+PROBE_KINDS = {"nb": ("numba", "auto", False), "lig": ("liggghts", "auto", True),
+               "ligskin": ("liggghts", SMALL_SKIN, True), "ligcdf": ("liggghts", "auto", False)}
+PROBE_COMMAND = (".venv/bin/python -m granfail.cli run --preset reference -s fill.mass_flow_rate=1.0 "
+                 "-s relax.ke_threshold=1e-05 -s relax.max_time=1.0 -s relax.rattler_wait=0.02 "
+                 "-s fill.hold_intruder=1.0 -s scene.youngs_scale=1.0 -s simulation.dt=1e-6 -s scene.fill_height=1.5 "
+                 "-s pull.rate=400 -s pull.out_rise=0.1 -s simulation.threads=1 --no-progress --seed SEED --out DIR "
+                 "--force > DIR.log 2>&1")
+
+
+def probe_report(folder: Path) -> dict[str, Any]:
+    """The probe's records (``folder/<kind>_s<seed>/summary.json``; records of runs whose folders
+    are gone are kept from the results file) and, per LIGGGHTS kind, Welch's t against Numba."""
+    old = json.loads(PROBE.read_text()) if PROBE.exists() else {}
+    records = {r["run"]: r for r in old.get("records", [])}
+    for summary in sorted(folder.glob("*_s*/summary.json")):
+        run = summary.parent.name
+        kind, _, seed = run.rpartition("_s")
+        if kind not in PROBE_KINDS or not seed.isdigit():
+            continue
+        d = json.loads(summary.read_text())
+        backend, skin, _ = PROBE_KINDS[kind]
+        records[run] = {"run": run, "backend": backend, "skin_bead_diameters": skin, "seed": int(seed),
+                        "stress_state_N": d["stress_state_N"], "packing_fraction": d["packing_fraction"],
+                        "n_beads": d["n_beads"]}
+    for run, r in records.items():
+        r["stale_history"] = PROBE_KINDS[run.rpartition("_s")[0]][2]
+    by: dict[str, list[dict[str, Any]]] = {}
+    for run, r in sorted(records.items(), key=lambda kv: (kv[0].rpartition("_s")[0], kv[1]["seed"])):
+        by.setdefault(run.rpartition("_s")[0], []).append(r)
+    vals = {k: [r["stress_state_N"]["beads_on_intruder"] for r in rs] for k, rs in by.items()}
+    welchs = {k: welch(vals["nb"], v) for k, v in vals.items() if k != "nb" and "nb" in vals}
+    out = {"what": "the beads' load on the held intruder at rest after the study's fill on a shallow bed "
+                   "(H = 1.5 D_i), Numba against LIGGGHTS (BENCHMARKS.md, 'The two backends on the experiment')",
+           "command": PROBE_COMMAND,
+           "liggghts_extra": "--backend liggghts (and -s simulation.skin=4e-4 for the ligskin runs); lig and ligskin "
+                             "ran before the backend's history fix, ligcdf after it",
+           "cpu": machine.cpu_model(), "date": time.strftime("%Y-%m-%d"),
+           "records": [r for rs in by.values() for r in rs],
+           "beads_on_intruder_vs_numba": welchs}
+    PROBE.write_text(json.dumps(out, indent=1, default=float) + "\n")
+    return out
+
+
+def probe_table(out: dict[str, Any]) -> str:
+    lines = ["| runs | backend | skin | stale LIGGGHTS history | fills | beads on the intruder (N), mean +- sd | "
+             "vs Numba: difference (95 % interval) | Welch p | Levene p |", "|---|---|---|---|---|---|---|---|---|"]
+    kinds: dict[str, list[dict[str, Any]]] = {}
+    for r in out["records"]:
+        kinds.setdefault(r["run"].rpartition("_s")[0], []).append(r)
+    for kind, rs in kinds.items():
+        v = [r["stress_state_N"]["beads_on_intruder"] for r in rs]
+        w = out["beads_on_intruder_vs_numba"].get(kind)
+        cmp = (f"{w['diff']:+.2f} ({w['ci95'][0]:+.2f} .. {w['ci95'][1]:+.2f}) | {w['p']:.3f} | {w['levene_p']:.3f}"
+               if w else "- | - | -")
+        stale = "-" if rs[0]["backend"] == "numba" else ("yes" if rs[0]["stale_history"] else "no (fixed)")
+        lines.append(f"| {kind}_s* | {rs[0]['backend']} | {rs[0]['skin_bead_diameters']} | {stale} | {len(v)} | "
+                     f"{np.mean(v):+.2f} +- {np.std(v, ddof=1):.2f} | {cmp} |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=Path, default=fd.DEFAULT_RUNS)
@@ -259,7 +324,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", nargs="+", default=["*"], metavar="PATTERN")
     ap.add_argument("--list", action="store_true")
     ap.add_argument("--report", action="store_true")
+    ap.add_argument("--probe-report", type=Path, metavar="FOLDER",
+                    help="records and table of the shallow probe's runs in FOLDER (e.g. RUNS/probe)")
     args = ap.parse_args(argv)
+    if args.probe_report:
+        print(probe_table(probe_report(args.probe_report)))
+        return 0
     variants = plan()
     if args.list:
         for v in variants:

@@ -63,3 +63,31 @@ def test_which_liggghts_runs_had_the_stale_history():
     assert not ba.stale_history("pack_hold_Y1_dt1e-6_s0_lig_cdf", "liggghts")
     assert not ba.stale_history("pack_hold_Y1_dt5e-7_s1__r40_dt2e-6__lig_cdf", "liggghts")
     assert not ba.stale_history("pack_hold_Y1_dt1e-6_s0", "numba")
+
+
+def test_probe_report_reads_the_run_folders_and_keeps_records_of_runs_gone(tmp_path, monkeypatch):
+    import json
+
+    monkeypatch.setattr(ba, "PROBE", tmp_path / "probe.json")
+    gone = {"run": "lig_s9", "backend": "liggghts", "skin_bead_diameters": "auto", "seed": 9,
+            "stress_state_N": {"beads_on_intruder": 0.5}, "packing_fraction": 0.51, "n_beads": 700}
+    ba.PROBE.write_text(json.dumps({"records": [gone]}))
+    loads = {"nb": [-2.0, -1.0, -1.5], "ligcdf": [-1.2, -1.8, -0.9], "lig": [0.1, 0.0]}
+    for kind, vals in loads.items():
+        for seed, v in enumerate(vals):
+            run = tmp_path / "runs" / f"{kind}_s{seed}"
+            run.mkdir(parents=True)
+            (run / "summary.json").write_text(json.dumps(
+                {"stress_state_N": {"beads_on_intruder": v}, "packing_fraction": 0.51, "n_beads": 700}))
+    (tmp_path / "runs" / "other_s0").mkdir()  # not a probe kind: ignored
+    (tmp_path / "runs" / "other_s0" / "summary.json").write_text("{}")
+    out = ba.probe_report(tmp_path / "runs")
+    runs = {r["run"]: r for r in out["records"]}
+    assert set(runs) == {f"{k}_s{s}" for k, v in loads.items() for s in range(len(v))} | {"lig_s9"}
+    assert runs["ligcdf_s1"]["backend"] == "liggghts" and not runs["ligcdf_s1"]["stale_history"]
+    assert runs["lig_s9"]["stale_history"] and not runs["nb_s0"]["stale_history"]
+    w = out["beads_on_intruder_vs_numba"]
+    assert set(w) == {"lig", "ligcdf"}
+    assert w["lig"]["diff"] == pytest.approx(np.mean([0.1, 0.0, 0.5]) - (-1.5))
+    assert w["ligcdf"]["n_b"] == 3 and json.loads(ba.PROBE.read_text())["records"]
+    assert "| ligcdf_s* | liggghts | auto | no (fixed) | 3 |" in ba.probe_table(out)
