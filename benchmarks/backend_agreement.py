@@ -65,9 +65,10 @@ COMPARED = ("F_pf_first_motion", "F_pf_escape", "packing_fraction", "n_beads", "
 
 
 #: A neighbour skin (bead diameters, 2e-6 m) below the gaps that open between beads that bounce
-#: apart: LIGGGHTS 3.8.0 keeps a separated pair's shear history while the pair stays in its
-#: neighbour list (tests/backends/test_liggghts_long.py), so its default skin (0.2 R) lets a
-#: re-formed contact start from the old spring; the Numba backend does not depend on the skin.
+#: apart: LIGGGHTS 3.8.0 as shipped keeps a separated pair's shear history while the pair stays
+#: in its neighbour list (tests/backends/test_liggghts_long.py), so its default skin (0.2 R) lets
+#: a re-formed contact start from the old spring. The first way round it, measured before the
+#: backend's own fix (``contact_distance_factor``, the ``cdf`` runs) made it unnecessary.
 SMALL_SKIN = 4e-4
 #: Name tag of the LIGGGHTS runs made after the backend zeroes a separated pair's history
 #: (``script.CONTACT_DISTANCE_FACTOR``; tests/backends/test_liggghts_long.py).

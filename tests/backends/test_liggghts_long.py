@@ -253,3 +253,26 @@ def test_liggghts_as_shipped_keeps_a_separated_pairs_history(monkeypatch):
     monkeypatch.setattr(script, "CONTACT_DISTANCE_FACTOR", 1.0)
     assert np.linalg.norm(_shear_at_second_contact("liggghts", None)) > 10 * fresh
     assert np.abs(_after_rebounds("liggghts", None) - num).max() > 1e-3 * np.abs(num).max()
+
+
+def test_a_bead_bouncing_on_the_floor_starts_each_contact_without_history():
+    """Walls were never affected: a spinning bead that bounces on the floor (its contacts stick,
+    the gaps between bounces within the skin) follows the same motion on both engines, bounce
+    after bounce (measured: 5e-16 of the range)."""
+    numba_or_skip()
+    scene = sphere_on_floor(velocity=(0.01, 0.0, -0.05), spin=(0.0, 3.0, 0.0), restitution=0.8, friction=0.4)
+    rows = {}
+    for backend in ("numba", "liggghts"):
+        with make(backend, scene, dt=1e-6) as sim:
+            out = []
+            for _ in range(50):
+                sim.step(500)
+                s = sim.snapshot(contacts=False)
+                out.append(np.r_[s.positions[0], s.velocities[0], s.angular_velocities[0]])
+            rows[backend] = np.array(out)
+    num, lig = rows["numba"], rows["liggghts"]
+    vz = num[:, 5]
+    assert np.count_nonzero((vz[:-1] < 0) & (vz[1:] > 0)) >= 2  # bounces
+    assert num[:, 2].max() - R < 0.2 * R  # apart by less than the default skin: the bead stays listed
+    for col in (0, 3, 5, 7):  # x, v_x, v_z, spin_y
+        assert np.abs(num[:, col] - lig[:, col]).max() <= 1e-12 * np.abs(num[:, col]).max()

@@ -41,7 +41,7 @@ _UNUSED_RESTITUTION = 0.5
 #: (its tangential model's "surfaces close" branch) only for a pair closer than this factor times
 #: the radius sum; at its default of 1 no pair is ever that close without touching, so a pair
 #: that comes apart keeps its old spring for as long as it stays in the neighbour list and starts
-#: its next contact from it (docs/liggghts.md, "Where the engines differ"). Any factor above 1
+#: its next contact from it (docs/liggghts.md, "Where the engines differed"). Any factor above 1
 #: gives the model's semantics, the history zeroed the step the contact opens, as long as no pair
 #: crosses the zone, (factor - 1) times the radius sum, in one step: 0.1 mm for two 5 mm beads,
 #: 100 m/s at dt = 1e-6 s. The neighbour cutoff grows by the same zone (2 % of the radius).
