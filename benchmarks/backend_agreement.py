@@ -75,8 +75,14 @@ SMALL_SKIN = 4e-4
 FIXED_TAG = "cdf"
 
 
-def _engine_fork(source: fd.Variant, backend: str, zero_history: bool, tag: str, **overrides: Any) -> fd.Variant:
-    v = fd.fork(source, RATE, DT, group="same_packing")
+#: Relative changes of the pull's time step that sample each engine's chaos on one packing
+#: (fidelity's "chaos" group: a change of 1e-4 moves F_pf by 1-6 %).
+CHAOS = (1e-4, 2e-4, 3e-4)
+
+
+def _engine_fork(source: fd.Variant, backend: str, zero_history: bool, tag: str, dt: float = DT,
+                 **overrides: Any) -> fd.Variant:
+    v = fd.fork(source, RATE, dt, group="same_packing")
     return dataclasses.replace(v, name=f"{v.name}__{tag}", backend=backend, zero_history=zero_history,
                                overrides={**v.overrides, **overrides})
 
@@ -100,6 +106,12 @@ def plan() -> list[fd.Variant]:
     for s in FILL_SEEDS:
         v = fd.pack(fd.REFERENCE_PREP, 1.0, s, dt=FILL_DT, group="independent_fills", backend="liggghts")
         out.append(dataclasses.replace(v, name=f"{v.name}_{FIXED_TAG}"))
+    # each engine's chaos on one packing: the same pulls with the step changed by 1e-4 .. 3e-4
+    for s in SEEDS[::-1]:
+        pack = fd.pack(fd.REFERENCE_PREP, 1.0, s)
+        for c in CHAOS:
+            out += [_engine_fork(pack, "numba", True, "nb_h0", dt=DT * (1 + c)),
+                    _engine_fork(pack, "liggghts", True, f"lig_{FIXED_TAG}", dt=DT * (1 + c))]
     return out
 
 
@@ -147,6 +159,22 @@ def fill_summary(records: list[dict[str, Any]], stale: bool = False) -> dict[str
     return out
 
 
+def chaos_summary(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per packing, the zero-history pulls at 40 N/s whose steps differ by 0-3e-4 (each engine's
+    chaos), LIGGGHTS after the history fix against Numba (Welch: b = LIGGGHTS, a = Numba)."""
+    out = []
+    for seed in SEEDS:
+        head = f"pack_{fd.REFERENCE_PREP}_Y1_dt{fd._fmt(fd.FULL_DT)}_s{seed}__r{fd._fmt(RATE)}_dt"
+        pulls = {b: [r for r in records if r["same_packing"] and r["variant"].startswith(head)
+                     and r["variant"].endswith(tag)] for b, tag in (("numba", "__nb_h0"), ("liggghts", f"__lig_{FIXED_TAG}"))}
+        row: dict[str, Any] = {"summary": "same_packing_chaos", "seed": seed,
+                               "n_numba": len(pulls["numba"]), "n_liggghts": len(pulls["liggghts"])}
+        for key in ("F_pf_first_motion", "F_pf_escape"):
+            row[key] = welch([float(r[key]) for r in pulls["numba"]], [float(r[key]) for r in pulls["liggghts"]])
+        out.append(row)
+    return out
+
+
 def _with_history(v: fd.Variant) -> str:
     """fidelity's pull of the same packing at the same rate and step, history kept."""
     return v.name.rsplit("__", 1)[0]
@@ -185,7 +213,7 @@ def report(variants: list[fd.Variant], runs: Path) -> list[dict[str, Any]]:
     for r in records:  # records kept from before the field existed
         r.setdefault("stale_history", stale_history(r["variant"], r["backend"]))
     RESULTS.mkdir(exist_ok=True)
-    summaries = [fill_summary(records), fill_summary(records, stale=True)]
+    summaries = [fill_summary(records), fill_summary(records, stale=True), *chaos_summary(records)]
     path.write_text(json.dumps(records + summaries, indent=1, default=float) + "\n")
     _write_table(records, summaries)
     return records
@@ -222,8 +250,20 @@ def table(records: list[dict[str, Any]], summaries: list[dict[str, Any]] = ()) -
                 f"{st.get('intruder_floor_load', float('nan')):.2f} / {st.get('side_wall_load', float('nan')):.2f} | "
                 f"{r['F_pf_first_motion']:.2f} / {r['F_pf_escape']:.2f} | {r['steps']:.3g} | {r['wall_s']:.0f} | "
                 f"{r.get('cpu', '-')} |")
+    chaos = [c for c in summaries if c["summary"] == "same_packing_chaos" and c.get("F_pf_escape")]
+    if chaos:
+        lines += ["", "Each engine's chaos on one packing: the zero-history pulls above with the time step changed "
+                      "by 0, 1e-4, 2e-4 and 3e-4 (F_0; LIGGGHTS with the history fix; Welch's t):", "",
+                  "| packing | pulls (Numba / LIGGGHTS) | first motion: Numba / LIGGGHTS mean (sd), p | "
+                  "escape: Numba / LIGGGHTS mean (sd), difference (95 % interval), p |", "|---|---|---|---|"]
+        for c in chaos:
+            f, e = c["F_pf_first_motion"], c["F_pf_escape"]
+            lines.append(f"| seed {c['seed']} | {c['n_numba']} / {c['n_liggghts']} | {f['mean_a']:.2f} ({f['sd_a']:.2f}) / "
+                         f"{f['mean_b']:.2f} ({f['sd_b']:.2f}), {f['p']:.2f} | {e['mean_a']:.2f} ({e['sd_a']:.2f}) / "
+                         f"{e['mean_b']:.2f} ({e['sd_b']:.2f}), {100 * e['rel_diff']:+.1f} % ({e['ci95'][0]:+.2f} .. "
+                         f"{e['ci95'][1]:+.2f}), {e['p']:.2f} |")
     for summary in summaries:
-        if not any(summary.get(k) for k in COMPARED):
+        if summary["summary"] == "same_packing_chaos" or not any(summary.get(k) for k in COMPARED):
             continue
         which = ("made before the fix, with LIGGGHTS's stale history" if summary["summary"].endswith("stale_history")
                  else "with the history fix")
@@ -341,7 +381,7 @@ def main(argv: list[str] | None = None) -> int:
         chosen = [v for v in variants if any(fnmatch.fnmatch(v.name, p) for p in args.only)]
         fd.execute(chosen, args.runs, args.jobs, on_done=lambda: report(variants, args.runs))
     records = report(variants, args.runs)
-    print(table(records, [fill_summary(records), fill_summary(records, stale=True)]))
+    print(table(records, [fill_summary(records), fill_summary(records, stale=True), *chaos_summary(records)]))
     return 0
 
 

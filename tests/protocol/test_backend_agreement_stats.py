@@ -91,3 +91,21 @@ def test_probe_report_reads_the_run_folders_and_keeps_records_of_runs_gone(tmp_p
     assert w["lig"]["diff"] == pytest.approx(np.mean([0.1, 0.0, 0.5]) - (-1.5))
     assert w["ligcdf"]["n_b"] == 3 and json.loads(ba.PROBE.read_text())["records"]
     assert "| ligcdf_s* | liggghts | auto | no (fixed) | 3 |" in ba.probe_table(out)
+
+
+def test_chaos_summary_compares_each_engines_pulls_of_one_packing():
+    def pull(seed, dt, tag, first, esc):
+        return {"variant": f"pack_hold_Y1_dt5e-7_s{seed}__r40_dt{dt}__{tag}", "backend": "numba" if tag == "nb_h0"
+                else "liggghts", "same_packing": True, "F_pf_first_motion": first, "F_pf_escape": esc,
+                "zero_history": True, "stale_history": tag == "lig", "steps": 1e5, "wall_s": 100.0}
+
+    recs = [pull(1, dt, "nb_h0", 40 + k, 48 + k) for k, dt in enumerate(["2e-6", "2.0002e-6", "2.0004e-6"])]
+    recs += [pull(1, dt, "lig_cdf", 38 + k, 55 + 2 * k) for k, dt in enumerate(["2e-6", "2.0002e-6"])]
+    recs += [pull(1, "2e-6", "lig", 1.0, 1.0), pull(0, "2e-6", "lig_cdf", 1.0, 1.0)]  # not in seed 1's sets
+    rows = {r["seed"]: r for r in ba.chaos_summary(recs)}
+    one = rows[1]
+    assert one["n_numba"] == 3 and one["n_liggghts"] == 2
+    assert one["F_pf_escape"]["diff"] == pytest.approx(56.0 - 49.0)
+    assert rows[0]["n_liggghts"] == 1 and rows[0]["F_pf_escape"] is None
+    text = ba.table(recs, [one, rows[0]])
+    assert "| seed 1 | 3 / 2 |" in text and "seed 0" not in text
