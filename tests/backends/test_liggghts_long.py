@@ -276,3 +276,32 @@ def test_a_bead_bouncing_on_the_floor_starts_each_contact_without_history():
     assert num[:, 2].max() - R < 0.2 * R  # apart by less than the default skin: the bead stays listed
     for col in (0, 3, 5, 7):  # x, v_x, v_z, spin_y
         assert np.abs(num[:, col] - lig[:, col]).max() <= 1e-12 * np.abs(num[:, col]).max()
+
+
+# ------------------------------------------------ a LIGGGHTS set-up phase in a sliding-rich state
+def test_a_liggghts_set_up_kicks_sliding_contacts(relaxed_column):
+    """What remains between the engines (docs/liggghts.md, "Run boundaries"): a LIGGGHTS run
+    with a set-up phase (the first after an insertion, a removal or a checkpoint) recomputes the
+    forces at full-step velocities without the history update, and a sliding contact, its spring
+    at the Coulomb limit to the last bit, then takes the sticking branch about half the time and
+    gets its tangential damping uncapped for one half-step. Without a set-up the engines agree to
+    round-off (2e-14 m/s here); after one set-up in a column of beads moving at up to 0.8 m/s and
+    spinning at 50 rad/s (195 of 248 contacts sliding) the beads differ by 1.6e-3 m/s and 1.4
+    rad/s one step later. If this starts to fail, LIGGGHTS's set-up has changed."""
+    scene = relaxed_column.replace(bodies=with_random_motion(relaxed_column.bodies, seed=3, speed=0.3, spin=50.0))
+
+    def one_step_after(backend: str, set_up: bool) -> tuple[np.ndarray, np.ndarray, int]:
+        with make(backend, scene, dt=2e-6) as sim:
+            sim.step(100)
+            if set_up:
+                sim.save_state()  # the next LIGGGHTS run starts with a set-up
+            sim.step(1)
+            s = sim.snapshot()
+            return s.velocities, s.angular_velocities, int(np.count_nonzero(s.contacts.sliding))
+
+    vn, wn, sliding = one_step_after("numba", False)
+    assert sliding > 100
+    vl, wl, _ = one_step_after("liggghts", False)
+    assert np.abs(vl - vn).max() < 1e-12 and np.abs(wl - wn).max() < 1e-9
+    vs, ws, _ = one_step_after("liggghts", True)
+    assert np.abs(vs - vn).max() > 1e-4 and np.abs(ws - wn).max() > 0.1
