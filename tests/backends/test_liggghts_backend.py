@@ -272,3 +272,19 @@ def test_a_material_listed_first_but_unused_does_not_stop_liggghts():
         sim.step(2_000)
         ref = sim.snapshot(contacts=False)
     assert np.array_equal(got.positions, ref.positions) and np.array_equal(got.velocities, ref.velocities)
+
+
+def test_a_simulator_left_unclosed_stops_its_program_when_dropped():
+    # the process's failure hook once held the simulator, and the finalizer holds the process:
+    # an unclosed simulator and its LIGGGHTS program then lived until the interpreter exited
+    import gc
+    import weakref
+
+    sim = make("liggghts", sphere_on_floor(), dt=1e-6)
+    sim.step(10)
+    proc, workdir, alive = sim.process, sim.workdir, weakref.ref(sim)
+    assert proc.alive and workdir.exists()
+    del sim
+    gc.collect()
+    assert alive() is None
+    assert not proc.alive and not workdir.exists()

@@ -105,7 +105,7 @@ class LiggghtsSimulator(Simulator):
             self._process.close()
         self._traj_file = f"traj_{next(self._counter)}.atoms"
         self._process = LiggghtsProcess(self._argv, self.workdir, self.config.timeout,
-                                        on_failure=self.trajectory)
+                                        on_failure=_weak_call(self.trajectory))
         self._finalizer.detach()
         self._finalizer = weakref.finalize(self, _cleanup, [self._process], self.workdir, self.config.keep_workdir)
         return self._process
@@ -488,6 +488,18 @@ class LiggghtsSimulator(Simulator):
         """Stop LIGGGHTS and delete the working directory (unless ``config.keep_workdir``)."""
         self._finalizer()
         self._process = None
+
+
+def _weak_call(method):
+    """``method`` called through a weak reference to its object (an empty list once the object is
+    gone): the process must not keep its simulator alive, or the finalizer, which holds the
+    process, would keep an unclosed simulator and its LIGGGHTS program until the interpreter exits."""
+    ref = weakref.WeakMethod(method)
+
+    def call() -> list:
+        m = ref()
+        return m() if m is not None else []
+    return call
 
 
 def _cleanup(holder: list, workdir: Path, keep: bool) -> None:
