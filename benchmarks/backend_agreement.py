@@ -78,6 +78,8 @@ FIXED_TAG = "cdf"
 #: Relative changes of the pull's time step that sample each engine's chaos on one packing
 #: (fidelity's "chaos" group: a change of 1e-4 moves F_pf by 1-6 %).
 CHAOS = (1e-4, 2e-4, 3e-4)
+#: A pull with no LIGGGHTS set-ups but its first: no snapshots or maps, hence no checkpoints.
+QUIET = {"output.snapshot_every_force": 0.0, "output.map_forces": [], "output.checkpoint_blocks": 10 ** 6}
 
 
 def _engine_fork(source: fd.Variant, backend: str, zero_history: bool, tag: str, dt: float = DT,
@@ -106,6 +108,11 @@ def plan() -> list[fd.Variant]:
     for s in FILL_SEEDS:
         v = fd.pack(fd.REFERENCE_PREP, 1.0, s, dt=FILL_DT, group="independent_fills", backend="liggghts")
         out.append(dataclasses.replace(v, name=f"{v.name}_{FIXED_TAG}"))
+    # LIGGGHTS without the set-ups of the pull's checkpoints (one per snapshot, every F_0): no
+    # snapshots, no force maps, a checkpoint every 1e6 blocks (the pull has about 1e4)
+    for s in SEEDS[::-1]:
+        out.append(_engine_fork(fd.pack(fd.REFERENCE_PREP, 1.0, s), "liggghts", True, f"lig_quiet_{FIXED_TAG}",
+                                **QUIET))
     # each engine's chaos on one packing: the same pulls with the step changed by 1e-4 .. 3e-4
     for s in SEEDS[::-1]:
         pack = fd.pack(fd.REFERENCE_PREP, 1.0, s)
