@@ -125,9 +125,6 @@ SCHEMA: dict[str, dict[str, Key] | Key] = {
         "map_forces": Key([], list, help="pull forces (F_0) at which (r, z) force maps are stored"),
         "map_cell": Key(0.1, _F, low=0.01, high=5, help="cell size of the force maps (D_i)"),
         "checkpoint_wall_s": Key(60.0, _F, low=0, high=86400, help="wall time between checkpoints (s)"),
-        "checkpoint_blocks": Key(20, int, low=1, high=10 ** 9,
-                                 help="blocks between checkpoints where saving changes the run (LIGGGHTS), "
-                                      "instead of checkpoint_wall_s"),
         "compression": Key(4, int, low=0, high=9, help="gzip level of the snapshot datasets"),
     },
 }

@@ -263,11 +263,6 @@ class Simulator(abc.ABC):
 
     #: Registry name of the backend.
     backend_name: ClassVar[str] = ""
-    #: True where :meth:`save_state` changes the run that follows it (LIGGGHTS: the next run
-    #: starts with a set-up phase, as a restored one must). A driver then saves only at points
-    #: that depend on the run alone, never on wall time, or the result would depend on the
-    #: machine's speed.
-    save_state_changes_run: ClassVar[bool] = False
 
     def __init__(self, scene: Scene, options: SimulatorOptions) -> None:
         if not isinstance(scene, Scene):

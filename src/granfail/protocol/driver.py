@@ -58,8 +58,6 @@ FORK_KEYS = ("simulation.dt", "simulation.threads", "simulation.chunk_steps", "s
              "simulation.pull_dt", "simulation.skin")
 #: Shortest wall time between two checkpoints taken for the interval (s).
 MIN_CHECKPOINT_S = 2.0
-#: Default of ``output.checkpoint_blocks`` (for run files written before the key existed).
-CHECKPOINT_BLOCKS = 20
 #: Test hook: kill the process (SIGKILL) right after this many checkpoints of one process.
 KILL_ENV = "GRANFAIL_KILL_AFTER_CHECKPOINT"
 
@@ -97,7 +95,6 @@ class PulloutRun:
         self._wall_base = float(state.get("wall_s", 0.0))
         self._last_ckpt = self._wall0
         self._snapshot_since_ckpt = False
-        self._blocks_since_ckpt = 0  # (a checkpoint has just been taken or the run is new)
         self._n_ckpt = 0
 
     # ------------------------------------------------------------------------------ creation
@@ -332,7 +329,6 @@ class PulloutRun:
                 phase = self.state["phase"]
                 self._open_bar(phase)
                 handlers[phase]()
-                self._blocks_since_ckpt += 1
                 self.state["time"], self.state["step"] = self.sim.time, self.sim.step_count
                 changed = self.state["phase"] != phase
                 if changed:
@@ -642,17 +638,10 @@ class PulloutRun:
         The interval is a quarter of the wall time this process has run (at least
         :data:`MIN_CHECKPOINT_S`, at most ``output.checkpoint_wall_s``): a process that is killed
         soon after it started has still checkpointed, so a run resumed again and again always
-        moves forward, and a long quiet run writes rarely. On a backend whose save changes the
-        run (``Simulator.save_state_changes_run``: LIGGGHTS), every ``output.checkpoint_blocks``
-        blocks instead: wall time would make the result depend on the machine's speed.
+        moves forward, and a long quiet run writes rarely.
         """
         if self._snapshot_since_ckpt:
             return True
-        if self.sim.save_state_changes_run:
-            # a save changes the run (LIGGGHTS: a set-up phase): save at points of the run only,
-            # so that the result depends on the config and the seed and not on the machine
-            every = int(self.plan.config["output"].get("checkpoint_blocks", CHECKPOINT_BLOCKS))
-            return self._blocks_since_ckpt >= every
         now = _time.perf_counter()
         interval = min(self.plan.config["output"]["checkpoint_wall_s"],
                        max(MIN_CHECKPOINT_S, 0.25 * (now - self._wall0)))
@@ -684,7 +673,6 @@ class PulloutRun:
                            keep_as=PULL_START if self.state["phase"] == "pull" else None)
         self._last_ckpt = _time.perf_counter()
         self._snapshot_since_ckpt = False
-        self._blocks_since_ckpt = 0
         self._n_ckpt += 1
         kill_after = os.environ.get(KILL_ENV)
         if kill_after and self._n_ckpt >= int(kill_after):

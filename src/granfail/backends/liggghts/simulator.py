@@ -70,7 +70,6 @@ class LiggghtsSimulator(Simulator):
     """
 
     backend_name = "liggghts"
-    save_state_changes_run = True  # the next run starts with a set-up (see save_state)
 
     def __init__(self, scene: Scene, options: SimulatorOptions, *,
                  config: LiggghtsConfig | Mapping[str, Any] | None = None) -> None:
