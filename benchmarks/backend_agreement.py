@@ -78,8 +78,11 @@ FIXED_TAG = "cdf"
 #: Relative changes of the pull's time step that sample each engine's chaos on one packing
 #: (fidelity's "chaos" group: a change of 1e-4 moves F_pf by 1-6 %).
 CHAOS = (1e-4, 2e-4, 3e-4)
-#: A pull with no LIGGGHTS set-ups but its first: no snapshots or maps, hence no checkpoints.
-QUIET = {"output.snapshot_every_force": 0.0, "output.map_forces": [], "output.checkpoint_blocks": 10 ** 6}
+#: A pull with no LIGGGHTS set-ups but its first: no snapshots or maps, hence no checkpoints in
+#: the pull. Measured when every save made LIGGGHTS's next run start with a set-up (these runs
+#: also had "output.checkpoint_blocks" = 1e6, a key of that code: no checkpoints at all); since
+#: saves change nothing, every LIGGGHTS run is this quiet.
+QUIET = {"output.snapshot_every_force": 0.0, "output.map_forces": []}
 
 
 def _engine_fork(source: fd.Variant, backend: str, zero_history: bool, tag: str, dt: float = DT,

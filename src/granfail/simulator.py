@@ -415,7 +415,8 @@ class Simulator(abc.ABC):
 
     @abc.abstractmethod
     def restore_state(self, state: Mapping[str, Any]) -> None:
-        """Restore a state from :meth:`save_state`; the run then continues bit-for-bit."""
+        """Restore a state from :meth:`save_state`; the run then continues bit for bit (LIGGGHTS:
+        as the saved run would after a set-up phase at that step)."""
 
     # --------------------------------------------------------------------- changing the scene
     @abc.abstractmethod

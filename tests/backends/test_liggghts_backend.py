@@ -117,19 +117,33 @@ def test_pair_contacts_are_consistent_with_the_geometry(packed):
     assert np.all(ratio[~c.sliding[beads]] < mu)
 
 
-def test_save_and_restore_continue_bit_for_bit(packed):
+def test_a_save_changes_nothing_and_a_restore_continues_as_after_a_set_up(packed):
+    with make("liggghts", packed, dt=2e-5) as sim:
+        sim.step(1200)
+        plain = sim.snapshot()
     with make("liggghts", packed, dt=2e-5) as sim:
         sim.step(800)
         state = sim.save_state()
         assert len(state["history_i"]) > 50 and np.abs(state["history_shear"]).max() > 0
         sim.step(400)
-        first = sim.snapshot()
+        saved = sim.snapshot()
+        # the same run with a set-up at step 800 (what any change of the system causes)
         sim.restore_state(state)
         assert sim.step_count == 800 and sim.time == pytest.approx(800 * 2e-5, rel=1e-15)
         sim.step(400)
-        second = sim.snapshot()
-    assert np.array_equal(first.positions, second.positions)
-    assert np.array_equal(first.velocities, second.velocities)
+        restored = sim.snapshot()
+    with make("liggghts", packed, dt=2e-5) as sim:
+        sim.step(800)
+        sim._changed()  # a set-up at step 800 and nothing else
+        sim.step(400)
+        set_up = sim.snapshot()
+    # a save is free: the run goes on bit for bit as if none had been taken
+    assert np.array_equal(saved.positions, plain.positions) and np.array_equal(saved.velocities, plain.velocities)
+    # a restore continues bit for bit as the saved run would after a set-up at that step
+    assert np.array_equal(restored.positions, set_up.positions)
+    assert np.array_equal(restored.velocities, set_up.velocities)
+    # and a set-up moves the run (the reason saves no longer cause one)
+    assert not np.array_equal(set_up.velocities, plain.velocities)
 
 
 def test_foreign_state_restores_bodies_and_warns_about_history():

@@ -281,7 +281,7 @@ def test_a_bead_bouncing_on_the_floor_starts_each_contact_without_history():
 # ------------------------------------------------ a LIGGGHTS set-up phase in a sliding-rich state
 def test_a_liggghts_set_up_kicks_sliding_contacts(relaxed_column):
     """What remains between the engines (docs/liggghts.md, "Run boundaries"): a LIGGGHTS run
-    with a set-up phase (the first after an insertion, a removal or a checkpoint) recomputes the
+    with a set-up phase (the first after an insertion, a removal or a restore) recomputes the
     forces at full-step velocities without the history update, and a sliding contact, its spring
     at the Coulomb limit to the last bit, then takes the sticking branch about half the time and
     gets its tangential damping uncapped for one half-step. Without a set-up the engines agree to
@@ -294,7 +294,7 @@ def test_a_liggghts_set_up_kicks_sliding_contacts(relaxed_column):
         with make(backend, scene, dt=2e-6) as sim:
             sim.step(100)
             if set_up:
-                sim.save_state()  # the next LIGGGHTS run starts with a set-up
+                sim.restore_state(sim.save_state())  # a restored LIGGGHTS run starts with a set-up
             sim.step(1)
             s = sim.snapshot()
             return s.velocities, s.angular_velocities, int(np.count_nonzero(s.contacts.sliding))

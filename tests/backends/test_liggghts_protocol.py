@@ -55,21 +55,50 @@ def test_protocol_runs_on_liggghts(lig_run):
     assert all(math.isfinite(x) for x in series["F_p"][:10])
 
 
-def test_resume_after_kill_gives_the_same_result_on_liggghts(lig_run, tmp_path):
+def test_checkpoints_change_nothing_on_liggghts(lig_run, tmp_path):
+    # Until 2026-12-17 every save made LIGGGHTS's next run start with a set-up, which moves sliding
+    # contacts: the same config gave packing fraction 0.484104 / 0.484049 and escape 2.142 /
+    # 2.083 N with checkpoint_wall_s 0 and 3600, so a result depended on the machine's speed.
+    reference, _, _ = lig_run
+    summary = protocol.run(small_config(**{"output.checkpoint_wall_s": 3600.0}), tmp_path, backend="liggghts",
+                           progress=False)
+    for key in ("F_pf_first_motion", "F_pf_escape", "n_beads", "packing_fraction", "steps", "simulated_time_s"):
+        assert summary[key] == reference[key], key
+
+
+def test_resume_after_kill_on_liggghts_continues_from_the_checkpoint(lig_run, tmp_path):
+    """A resumed LIGGGHTS run starts with a set-up (a restart holds no forces): it continues the
+    killed run exactly up to the checkpoint, then as that run would after a set-up there, the
+    same way every time (docs/liggghts.md, "Run boundaries")."""
+    import shutil
+
     reference, ref_path, cfg = lig_run
     # the killed child cannot clean up: keep its LIGGGHTS working directory inside tmp_path
     work = tmp_path / "work"
     work.mkdir()
-    env = dict(os.environ, **{KILL_ENV: "12", "GRANFAIL_LIGGGHTS_WORKDIR": str(work)})
+    # (killed in the relaxation, the 150th of about 280 checkpoints: samples before and after)
+    env = dict(os.environ, **{KILL_ENV: "150", "GRANFAIL_LIGGGHTS_WORKDIR": str(work)})
     proc = subprocess.run([sys.executable, "-c", _CHILD, json.dumps(cfg), str(tmp_path / "run")], env=env,
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == -signal.SIGKILL, proc.stderr
     path = tmp_path / "run" / protocol.RUN_FILE
     rf = RunFile(path)
     assert not rf.finished and rf.has_checkpoint
+    killed_at = rf.checkpoint_info()["step"]
+    twin = tmp_path / "twin" / protocol.RUN_FILE
+    twin.parent.mkdir()
+    shutil.copy(path, twin)
     resumed = protocol.resume(path, backend="liggghts", progress=False)
+    again = protocol.resume(twin, backend="liggghts", progress=False)
+    assert resumed["status"] == "escaped"
     for key in ("F_pf_first_motion", "F_pf_escape", "n_beads", "steps", "simulated_time_s", "bed_height_Di"):
-        assert resumed[key] == reference[key], key
+        assert resumed[key] == again[key], key
+    # up to the checkpoint the resumed run is the uninterrupted one, sample for sample
+    ours, ref = RunFile(path).series, RunFile(ref_path).series
+    n = int(np.count_nonzero(np.asarray(ours["step"]) <= killed_at))
+    assert 0 < n < len(ours["step"])
+    for key in ("F_p", "z_intruder", "E_k"):
+        np.testing.assert_array_equal(ours[key][:n], ref[key][:n])
 
 
 def test_cli_runs_the_protocol_on_liggghts(tmp_path):

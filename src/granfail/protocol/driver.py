@@ -7,7 +7,8 @@ decision is taken at a block end from a snapshot, so the result depends only on 
 the seed. At checkpoints (every ``output.checkpoint_wall_s`` of wall time and at every phase
 change) it commits the pending series rows and snapshots to the run file together with the
 simulator's state, the protocol's state and the random generator's state; :meth:`resume`
-continues from there to the same result, bit for bit, as an uninterrupted run.
+continues from there to the same result, bit for bit, as an uninterrupted run (on LIGGGHTS,
+whose restored run starts with a set-up phase: as the run would after a set-up there).
 """
 
 from __future__ import annotations

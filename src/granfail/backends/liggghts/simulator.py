@@ -400,10 +400,12 @@ class LiggghtsSimulator(Simulator):
     def save_state(self) -> dict[str, Any]:
         """Bodies, clock, external forces, the contact history table and a LIGGGHTS restart file.
 
-        The next run after a save starts with a set-up phase (forces recomputed at the current
-        velocities), as the first run after :meth:`restore_state` must: both continue alike.
-        The restart file (``"restart"``, bytes as uint8) carries the full state, histories of
-        pair and wall contacts included; the arrays are there for other backends and for reading.
+        Saving changes nothing in the run that follows. The restart file (``"restart"``, bytes
+        as uint8) carries the full state, histories of pair and wall contacts included; the
+        arrays are there for other backends and for reading. A restart holds no forces, so a run
+        restored from it starts with a set-up phase (forces recomputed at the current velocities)
+        and continues as the saved run would after a set-up at that step, not bit for bit as
+        the saved run itself (docs/liggghts.md, "Run boundaries").
         """
         atoms, pairs = self._dump_now(True)
         table = self._table()
@@ -411,9 +413,9 @@ class LiggghtsSimulator(Simulator):
         name = f"state_{next(self._counter)}.restart"
         self.process.execute([line("write_restart", name)])
         restart = (self.workdir / name).read_bytes()
-        # A restart file holds no forces: a restored run starts with a set-up. Make the next run
-        # of this process do the same, so that the saved run and its restore continue alike.
-        self._needs_setup = True
+        # A restart file holds no forces, so a restored run starts with a set-up; the saved run
+        # does not (a set-up moves sliding contacts: docs/liggghts.md, "Run boundaries"), so a
+        # save changes nothing and a restore continues as the saved run would after a set-up.
         if not self.config.keep_workdir:
             (self.workdir / name).unlink(missing_ok=True)
         forces = [f for nm, f in self._forces.items() if nm in self._user_forces]
