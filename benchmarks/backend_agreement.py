@@ -116,6 +116,9 @@ def plan() -> list[fd.Variant]:
     for s in SEEDS[::-1]:
         out.append(_engine_fork(fd.pack(fd.REFERENCE_PREP, 1.0, s), "liggghts", True, f"lig_quiet_{FIXED_TAG}",
                                 **QUIET))
+    for c in CHAOS[:2]:  # seed 1's quiet chaos (its pulls with set-ups moved first motion the most)
+        out.append(_engine_fork(fd.pack(fd.REFERENCE_PREP, 1.0, 1), "liggghts", True, f"lig_quiet_{FIXED_TAG}",
+                                dt=DT * (1 + c), **QUIET))
     # each engine's chaos on one packing: the same pulls with the step changed by 1e-4 .. 3e-4
     for s in SEEDS[::-1]:
         pack = fd.pack(fd.REFERENCE_PREP, 1.0, s)
@@ -123,6 +126,19 @@ def plan() -> list[fd.Variant]:
             out += [_engine_fork(pack, "numba", True, "nb_h0", dt=DT * (1 + c)),
                     _engine_fork(pack, "liggghts", True, f"lig_{FIXED_TAG}", dt=DT * (1 + c))]
     return out
+
+
+#: From this time on a LIGGGHTS save no longer starts the next run with a set-up (the code in
+#: the working tree from 12:20 UTC, committed 12:27): runs created earlier had one set-up per
+#: checkpoint (every pull snapshot, every F_0 here), the quiet ones none in their pull.
+SAVES_FREE_SINCE = "2026-12-17T12:20:00+00:00"
+
+
+def checkpoint_setups(variant: str, backend: str, created_utc: str | None) -> bool:
+    """Whether a LIGGGHTS run had a set-up at each of its checkpoints."""
+    if backend != "liggghts" or "__lig_quiet_" in variant:
+        return False
+    return created_utc is None or created_utc < SAVES_FREE_SINCE
 
 
 def stale_history(variant: str, backend: str) -> bool:
@@ -171,18 +187,33 @@ def fill_summary(records: list[dict[str, Any]], stale: bool = False) -> dict[str
 
 def chaos_summary(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Per packing, the zero-history pulls at 40 N/s whose steps differ by 0-3e-4 (each engine's
-    chaos), LIGGGHTS after the history fix against Numba (Welch: b = LIGGGHTS, a = Numba)."""
+    chaos): LIGGGHTS after the history fix against Numba (Welch: b = LIGGGHTS, a = Numba), once
+    for the LIGGGHTS pulls with a set-up at each checkpoint and once for those without."""
     out = []
     for seed in SEEDS:
         head = f"pack_{fd.REFERENCE_PREP}_Y1_dt{fd._fmt(fd.FULL_DT)}_s{seed}__r{fd._fmt(RATE)}_dt"
-        pulls = {b: [r for r in records if r["same_packing"] and r["variant"].startswith(head)
-                     and r["variant"].endswith(tag)] for b, tag in (("numba", "__nb_h0"), ("liggghts", f"__lig_{FIXED_TAG}"))}
-        row: dict[str, Any] = {"summary": "same_packing_chaos", "seed": seed,
-                               "n_numba": len(pulls["numba"]), "n_liggghts": len(pulls["liggghts"])}
-        for key in ("F_pf_first_motion", "F_pf_escape"):
-            row[key] = welch([float(r[key]) for r in pulls["numba"]], [float(r[key]) for r in pulls["liggghts"]])
-        out.append(row)
+        mine = [r for r in records if r["same_packing"] and r["variant"].startswith(head)]
+        numba = [r for r in mine if r["variant"].endswith("__nb_h0")]
+        lig = [r for r in mine if r["backend"] == "liggghts" and not r.get("stale_history", True)]
+        for setups in (True, False):
+            pulls = [r for r in lig if bool(r.get("checkpoint_setups", True)) == setups]
+            row: dict[str, Any] = {"summary": "same_packing_chaos", "seed": seed, "liggghts_checkpoint_setups": setups,
+                                   "n_numba": len(numba), "n_liggghts": len(pulls),
+                                   "liggghts_pulls": [r["variant"] for r in pulls]}
+            for key in ("F_pf_first_motion", "F_pf_escape"):
+                row[key] = welch([float(r[key]) for r in numba], [float(r[key]) for r in pulls])
+            out.append(row)
     return out
+
+
+def _created(path: Path) -> str | None:
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            return str(f.attrs["created_utc"])
+    except (OSError, KeyError):
+        return None
 
 
 def _with_history(v: fd.Variant) -> str:
@@ -202,7 +233,8 @@ def report(variants: list[fd.Variant], runs: Path) -> list[dict[str, Any]]:
         r = dict(fd.measured_elsewhere(runs, v) or fd.measure(runs, v))
         same = v.source is not None
         r |= {"backend": v.backend, "zero_history": v.zero_history, "same_packing": same,
-              "stale_history": stale_history(v.name, v.backend)}
+              "stale_history": stale_history(v.name, v.backend),
+              "checkpoint_setups": checkpoint_setups(v.name, v.backend, _created(fd._run_file(runs, v.name)))}
         if not same:
             records.append(r)
             continue
@@ -220,8 +252,9 @@ def report(variants: list[fd.Variant], runs: Path) -> list[dict[str, Any]]:
         ctl = by.get(r["variant"].rsplit("__", 1)[0] + "__nb_h0") if same else None
         for key in ("F_pf_first_motion", "F_pf_escape"):
             r[f"dev_{key}_vs_numba_h0"] = (r[key] / ctl[key] - 1) if ctl and ctl.get(key) and r.get(key) else None
-    for r in records:  # records kept from before the field existed
+    for r in records:  # records kept from before the fields existed
         r.setdefault("stale_history", stale_history(r["variant"], r["backend"]))
+        r.setdefault("checkpoint_setups", checkpoint_setups(r["variant"], r["backend"], None))
     RESULTS.mkdir(exist_ok=True)
     summaries = [fill_summary(records), fill_summary(records, stale=True), *chaos_summary(records)]
     path.write_text(json.dumps(records + summaries, indent=1, default=float) + "\n")
@@ -235,7 +268,7 @@ def _pct(x: Any) -> str:
 
 def table(records: list[dict[str, Any]], summaries: list[dict[str, Any]] = ()) -> str:
     lines = ["Same packing (full stiffness, held-intruder fill, 40 N/s, dt 2e-6 s), F_pf in F_0 of the packing:", "",
-             "| pull | backend | history | stale LIGGGHTS history | F_pf first / escape | with history (same pull) | LIGGGHTS vs Numba h0 "
+             "| pull | backend | history | LIGGGHTS: stale history / set-up per checkpoint | F_pf first / escape | with history (same pull) | LIGGGHTS vs Numba h0 "
              "(first / escape) | N_b before | steps | wall (s) |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in (r for r in records if r["same_packing"]):
@@ -250,7 +283,7 @@ def table(records: list[dict[str, Any]], summaries: list[dict[str, Any]] = ()) -
     if fills:
         lines += ["", f"Independent fills (full stiffness, held-intruder fill, dt {fd._fmt(FILL_DT)} s throughout, "
                       "40 N/s; forces in F_0):", "",
-                  "| run | backend | stale LIGGGHTS history | seed | phi | beads | Z | floor / intruder-floor / side-wall load (N) | "
+                  "| run | backend | LIGGGHTS: stale history / set-up per checkpoint | seed | phi | beads | Z | floor / intruder-floor / side-wall load (N) | "
                   "F_pf first / escape | steps | wall (s) | cpu |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in sorted(fills, key=lambda r: (r["backend"], r["seed"])):
             st = r.get("stress_state_N") or {}
@@ -264,11 +297,13 @@ def table(records: list[dict[str, Any]], summaries: list[dict[str, Any]] = ()) -
     if chaos:
         lines += ["", "Each engine's chaos on one packing: the zero-history pulls above with the time step changed "
                       "by 0, 1e-4, 2e-4 and 3e-4 (F_0; LIGGGHTS with the history fix; Welch's t):", "",
-                  "| packing | pulls (Numba / LIGGGHTS) | first motion: Numba / LIGGGHTS mean (sd), p | "
-                  "escape: Numba / LIGGGHTS mean (sd), difference (95 % interval), p |", "|---|---|---|---|"]
+                  "| packing | LIGGGHTS set-up at each checkpoint | pulls (Numba / LIGGGHTS) | first motion: Numba / "
+                  "LIGGGHTS mean (sd), p | escape: Numba / LIGGGHTS mean (sd), difference (95 % interval), p |",
+                  "|---|---|---|---|---|"]
         for c in chaos:
             f, e = c["F_pf_first_motion"], c["F_pf_escape"]
-            lines.append(f"| seed {c['seed']} | {c['n_numba']} / {c['n_liggghts']} | {f['mean_a']:.2f} ({f['sd_a']:.2f}) / "
+            setups = "yes" if c.get("liggghts_checkpoint_setups", True) else "no"
+            lines.append(f"| seed {c['seed']} | {setups} | {c['n_numba']} / {c['n_liggghts']} | {f['mean_a']:.2f} ({f['sd_a']:.2f}) / "
                          f"{f['mean_b']:.2f} ({f['sd_b']:.2f}), {f['p']:.2f} | {e['mean_a']:.2f} ({e['sd_a']:.2f}) / "
                          f"{e['mean_b']:.2f} ({e['sd_b']:.2f}), {100 * e['rel_diff']:+.1f} % ({e['ci95'][0]:+.2f} .. "
                          f"{e['ci95'][1]:+.2f}), {e['p']:.2f} |")
@@ -291,9 +326,10 @@ def table(records: list[dict[str, Any]], summaries: list[dict[str, Any]] = ()) -
 
 
 def _stale(r: dict[str, Any]) -> str:
+    """A LIGGGHTS run's two backend artefacts since fixed: the stale history, a set-up per checkpoint."""
     if r["backend"] != "liggghts":
         return "-"
-    return "yes" if r.get("stale_history") else "no (fixed)"
+    return f"{'yes' if r.get('stale_history') else 'no'} / {'yes' if r.get('checkpoint_setups', True) else 'no'}"
 
 
 def _write_table(records: list[dict[str, Any]], summaries: list[dict[str, Any]] = ()) -> None:

@@ -54,7 +54,7 @@ def test_fill_summary_and_table_compare_the_backends_fill_for_fill():
     text = ba.table(recs, [summ, old])
     assert "Welch" in text and text.count("| F_pf_escape |") == 2
     assert sum(f"| f{s}_" in text for s in range(3)) == 3 and text.count("_liggghts |") == 3
-    assert text.count("_liggghts_old |") == 2 and text.count("| yes |") == 2 and text.count("| no (fixed) |") == 3
+    assert text.count("_liggghts_old |") == 2 and text.count("| yes / yes |") == 2 and text.count("| no / yes |") == 3
 
 
 def test_which_liggghts_runs_had_the_stale_history():
@@ -94,18 +94,28 @@ def test_probe_report_reads_the_run_folders_and_keeps_records_of_runs_gone(tmp_p
 
 
 def test_chaos_summary_compares_each_engines_pulls_of_one_packing():
-    def pull(seed, dt, tag, first, esc):
+    def pull(seed, dt, tag, first, esc, setups=True):
         return {"variant": f"pack_hold_Y1_dt5e-7_s{seed}__r40_dt{dt}__{tag}", "backend": "numba" if tag == "nb_h0"
                 else "liggghts", "same_packing": True, "F_pf_first_motion": first, "F_pf_escape": esc,
-                "zero_history": True, "stale_history": tag == "lig", "steps": 1e5, "wall_s": 100.0}
+                "zero_history": True, "stale_history": tag == "lig", "checkpoint_setups": setups and tag != "nb_h0",
+                "steps": 1e5, "wall_s": 100.0}
 
     recs = [pull(1, dt, "nb_h0", 40 + k, 48 + k) for k, dt in enumerate(["2e-6", "2.0002e-6", "2.0004e-6"])]
     recs += [pull(1, dt, "lig_cdf", 38 + k, 55 + 2 * k) for k, dt in enumerate(["2e-6", "2.0002e-6"])]
+    recs += [pull(1, dt, "lig_quiet_cdf", 41 + k, 49, setups=False) for k, dt in enumerate(["2e-6", "2.0002e-6"])]
     recs += [pull(1, "2e-6", "lig", 1.0, 1.0), pull(0, "2e-6", "lig_cdf", 1.0, 1.0)]  # not in seed 1's sets
-    rows = {r["seed"]: r for r in ba.chaos_summary(recs)}
-    one = rows[1]
-    assert one["n_numba"] == 3 and one["n_liggghts"] == 2
-    assert one["F_pf_escape"]["diff"] == pytest.approx(56.0 - 49.0)
-    assert rows[0]["n_liggghts"] == 1 and rows[0]["F_pf_escape"] is None
-    text = ba.table(recs, [one, rows[0]])
-    assert "| seed 1 | 3 / 2 |" in text and "seed 0" not in text
+    rows = {(r["seed"], r["liggghts_checkpoint_setups"]): r for r in ba.chaos_summary(recs)}
+    kicked, quiet = rows[(1, True)], rows[(1, False)]
+    assert kicked["n_numba"] == 3 and kicked["n_liggghts"] == 2 and quiet["n_liggghts"] == 2
+    assert kicked["F_pf_escape"]["diff"] == pytest.approx(56.0 - 49.0)
+    assert quiet["F_pf_first_motion"]["diff"] == pytest.approx(41.5 - 41.0)
+    assert rows[(0, True)]["n_liggghts"] == 1 and rows[(0, True)]["F_pf_escape"] is None
+    text = ba.table(recs, list(rows.values()))
+    assert "| seed 1 | yes | 3 / 2 |" in text and "| seed 1 | no | 3 / 2 |" in text and "seed 0" not in text
+
+
+def test_which_liggghts_runs_had_a_set_up_at_each_checkpoint():
+    assert ba.checkpoint_setups("x__lig_cdf", "liggghts", "2026-12-17T12:03:29+00:00")
+    assert not ba.checkpoint_setups("x__lig_cdf", "liggghts", "2026-12-17T12:40:00+00:00")
+    assert not ba.checkpoint_setups("x__lig_quiet_cdf", "liggghts", "2026-12-17T12:03:29+00:00")
+    assert ba.checkpoint_setups("x_lig", "liggghts", None) and not ba.checkpoint_setups("x", "numba", None)
