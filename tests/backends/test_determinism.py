@@ -24,6 +24,13 @@ def test_save_restore_continues_bit_for_bit(backend):
     assert other.step_count == 1500
     other.step(2500)
     again = other.snapshot()
+    if backend == "liggghts":
+        # a restart holds no forces: a restored LIGGGHTS run starts with a set-up and continues
+        # as the saved run would after one (docs/liggghts.md, "Run boundaries"), the same way in
+        # a new simulator as in the saved one restored in place
+        sim.restore_state(state)
+        sim.step(2500)
+        reference = sim.snapshot()
     np.testing.assert_array_equal(reference.positions, again.positions)
     np.testing.assert_array_equal(reference.velocities, again.velocities)
     np.testing.assert_array_equal(reference.angular_velocities, again.angular_velocities)
