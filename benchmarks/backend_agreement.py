@@ -206,6 +206,41 @@ def chaos_summary(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+#: Pull forces (F_0) at which the two engines' runs of one packing are compared sample by sample.
+DIVERGENCE_AT = (1.0, 2.0, 5.0, 10.0, 20.0, 30.0)
+
+
+def divergence(runs: Path) -> list[dict[str, Any]]:
+    """How far the Numba and the quiet LIGGGHTS pull of one packing (same state, same step, no
+    history, no set-up after the first) are apart as the force rises: the intruder's height and
+    the bed's kinetic energy, sample by sample. Round-off at first, then growing as chaos does."""
+    from granfail.runfile import RunFile
+
+    out = []
+    for seed in SEEDS:
+        base = f"pack_{fd.REFERENCE_PREP}_Y1_dt{fd._fmt(fd.FULL_DT)}_s{seed}__r{fd._fmt(RATE)}_dt{fd._fmt(DT)}"
+        pa, pb = fd._run_file(runs, base + "__nb_h0"), fd._run_file(runs, f"{base}__lig_quiet_{FIXED_TAG}")
+        if not (pa.exists() and pb.exists()):
+            continue
+        a, b = RunFile(pa), RunFile(pb)
+        sa, sb = a.series, b.series
+        n = min(len(sa["step"]), len(sb["step"]))
+        if n == 0 or not np.array_equal(np.asarray(sa["step"][:n]), np.asarray(sb["step"][:n])):
+            continue
+        f = np.asarray(sa["F_p"][:n]) / a.summary["F0_N"]
+        dz = np.abs(np.asarray(sa["z_intruder"][:n]) - np.asarray(sb["z_intruder"][:n]))
+        ek = np.asarray(sa["E_k"][:n])
+        dek = np.abs(ek - np.asarray(sb["E_k"][:n])) / np.maximum(np.abs(ek), 1e-300)
+        rows = []
+        for at in DIVERGENCE_AT:
+            k = int(np.searchsorted(f, at))
+            if k < n:
+                rows.append({"F_p_F0": at, "dz_intruder_m": float(dz[k]), "rel_dE_k": float(dek[k])})
+        out.append({"summary": "same_packing_divergence", "seed": seed, "numba": base + "__nb_h0",
+                    "liggghts": f"{base}__lig_quiet_{FIXED_TAG}", "rows": rows})
+    return out
+
+
 def _created(path: Path) -> str | None:
     import h5py
 
@@ -256,7 +291,8 @@ def report(variants: list[fd.Variant], runs: Path) -> list[dict[str, Any]]:
         r.setdefault("stale_history", stale_history(r["variant"], r["backend"]))
         r.setdefault("checkpoint_setups", checkpoint_setups(r["variant"], r["backend"], None))
     RESULTS.mkdir(exist_ok=True)
-    summaries = [fill_summary(records), fill_summary(records, stale=True), *chaos_summary(records)]
+    summaries = [fill_summary(records), fill_summary(records, stale=True), *chaos_summary(records),
+                 *divergence(runs)]
     path.write_text(json.dumps(records + summaries, indent=1, default=float) + "\n")
     _write_table(records, summaries)
     return records
@@ -307,8 +343,19 @@ def table(records: list[dict[str, Any]], summaries: list[dict[str, Any]] = ()) -
                          f"{f['mean_b']:.2f} ({f['sd_b']:.2f}), {f['p']:.2f} | {e['mean_a']:.2f} ({e['sd_a']:.2f}) / "
                          f"{e['mean_b']:.2f} ({e['sd_b']:.2f}), {100 * e['rel_diff']:+.1f} % ({e['ci95'][0]:+.2f} .. "
                          f"{e['ci95'][1]:+.2f}), {e['p']:.2f} |")
+    div = [d for d in summaries if d["summary"] == "same_packing_divergence" and d["rows"]]
+    if div:
+        lines += ["", "The same pull on both engines, sample by sample (Numba `__nb_h0` against LIGGGHTS "
+                      "`__lig_quiet_cdf`: same state, same step, no set-up after the first): intruder height apart "
+                      "(m) / relative difference of the bed's kinetic energy:", "",
+                  "| packing | " + " | ".join(f"F_p = {r['F_p_F0']:g} F_0" for r in div[0]["rows"]) + " |",
+                  "|---|" + "---|" * len(div[0]["rows"])]
+        for d in div:
+            lines.append(f"| seed {d['seed']} | " + " | ".join(f"{r['dz_intruder_m']:.1e} / {r['rel_dE_k']:.0e}"
+                                                             for r in d["rows"]) + " |")
     for summary in summaries:
-        if summary["summary"] == "same_packing_chaos" or not any(summary.get(k) for k in COMPARED):
+        if summary["summary"] in ("same_packing_chaos", "same_packing_divergence") or \
+                not any(summary.get(k) for k in COMPARED):
             continue
         which = ("made before the fix, with LIGGGHTS's stale history" if summary["summary"].endswith("stale_history")
                  else "with the history fix")
@@ -427,7 +474,8 @@ def main(argv: list[str] | None = None) -> int:
         chosen = [v for v in variants if any(fnmatch.fnmatch(v.name, p) for p in args.only)]
         fd.execute(chosen, args.runs, args.jobs, on_done=lambda: report(variants, args.runs))
     records = report(variants, args.runs)
-    print(table(records, [fill_summary(records), fill_summary(records, stale=True), *chaos_summary(records)]))
+    print(table(records, [fill_summary(records), fill_summary(records, stale=True), *chaos_summary(records),
+                          *divergence(args.runs)]))
     return 0
 
 
