@@ -19,6 +19,7 @@ import os
 import socket
 import sys
 import threading
+import time as _time
 from pathlib import Path
 from typing import Any
 
@@ -75,6 +76,17 @@ def _read_owner(lp: Path) -> dict[str, Any] | None:
         return None
 
 
+def _owner_soon(lp: Path, wait_s: float = 0.5) -> dict[str, Any] | None:
+    """The owner of a lock just taken by another process: it writes who it is right after
+    locking, so an empty file is read again for up to ``wait_s``."""
+    deadline = _time.monotonic() + wait_s
+    while True:
+        info = _read_owner(lp)
+        if info or _time.monotonic() >= deadline:
+            return info
+        _time.sleep(0.02)
+
+
 def describe(info: dict[str, Any] | None) -> str:
     """'process 1234 on host (granfail run ..., since ...)' for a refusal message."""
     if not info:
@@ -109,7 +121,7 @@ def acquire(path: str | Path, purpose: str) -> Path:
         except BlockingIOError:
             os.close(fd)
             raise RunFileBusyError(
-                f"run file {str(path)!r} is in use by {describe(_read_owner(lp))}: wait for it to finish or "
+                f"run file {str(path)!r} is in use by {describe(_owner_soon(lp))}: wait for it to finish or "
                 "stop it first (a killed run releases its lock and can then be resumed)") from None
         info = {"pid": os.getpid(), "host": socket.gethostname(), "purpose": purpose,
                 "command": " ".join(sys.argv[:3]),
