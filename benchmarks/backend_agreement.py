@@ -119,6 +119,12 @@ def plan() -> list[fd.Variant]:
     for c in CHAOS[:2]:  # seed 1's quiet chaos (its pulls with set-ups moved first motion the most)
         out.append(_engine_fork(fd.pack(fd.REFERENCE_PREP, 1.0, 1), "liggghts", True, f"lig_quiet_{FIXED_TAG}",
                                 dt=DT * (1 + c), **QUIET))
+    # the other way round: LIGGGHTS's packings (its fills with the history fix) pulled on both
+    for s in SEEDS:
+        v = fd.pack(fd.REFERENCE_PREP, 1.0, s, dt=FILL_DT, group="independent_fills", backend="liggghts")
+        lig_pack = dataclasses.replace(v, name=f"{v.name}_{FIXED_TAG}")
+        out += [_engine_fork(lig_pack, "numba", True, "nb_h0"),
+                _engine_fork(lig_pack, "liggghts", True, f"lig_quiet_{FIXED_TAG}", **QUIET)]
     # each engine's chaos on one packing: the same pulls with the step changed by 1e-4 .. 3e-4
     for s in SEEDS[::-1]:
         pack = fd.pack(fd.REFERENCE_PREP, 1.0, s)

@@ -339,7 +339,8 @@ def _command(runs: Path, v: Variant, state: str) -> list[str]:
     if v.source is None:
         engine = ["--backend", v.backend] if v.backend != "numba" else []
         return exe + ["run", "--preset", v.preset, *flags, *engine, "--out", str(runs / v.name), "--force"]
-    engine = (["--backend", v.backend] if v.backend != "numba" else []) + (["--zero-history"] if v.zero_history else [])
+    # always named: a fork runs on its source's backend unless told (a LIGGGHTS packing on Numba)
+    engine = ["--backend", v.backend] + (["--zero-history"] if v.zero_history else [])
     return exe + ["fork", str(runs / v.source / "run.h5"), *flags, *engine, "--out", str(runs / v.name), "--force"]
 
 
