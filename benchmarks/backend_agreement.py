@@ -23,10 +23,24 @@ the beads, the coordination number, the loads at rest and ``F_pf``; between them
 of the means with Welch's t, its degrees of freedom, p-value and 95 % interval (``welch`` in the
 summary record).
 
+**After the LIGGGHTS backend's two fixes** (2026-12-17: a separated pair's history zeroed,
+``contact_distance_factor``; a save no longer starts the next run with a set-up), the same
+pulls and fills again under names ending in ``cdf``, and:
+
+- each engine's chaos on one packing (``chaos_summary``): the zero-history pulls with the step
+  changed by :data:`CHAOS`;
+- ``__lig_quiet_cdf``: LIGGGHTS pulls without snapshots, hence without checkpoints;
+- the same pull on both engines sample by sample (``divergence``);
+- the other way round: LIGGGHTS's packings pulled on Numba (``__nb_h0``) and on LIGGGHTS;
+- the shallow probe of the beads' load on the held intruder (``--probe-report FOLDER``, runs made
+  with :data:`PROBE_COMMAND`).
+
+Records say which LIGGGHTS artefact a run had (``stale_history``, ``checkpoint_setups``).
+
 Runs live in fidelity's run folder (``GRANFAIL_FIDELITY_RUNS``) and resume like fidelity's.
 Writes ``benchmarks/results/backend_agreement.json`` (one record per run, fidelity's fields plus
-``backend`` and ``zero_history``) and the table between the ``<!-- backend-agreement -->`` markers
-in BENCHMARKS.md.
+``backend`` and ``zero_history``, then the summaries) and the table between the
+``<!-- backend-agreement -->`` markers in BENCHMARKS.md.
 
 Usage::
 
