@@ -120,15 +120,19 @@ def acquire(path: str | Path, purpose: str) -> Path:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             os.close(fd)
-            raise RunFileBusyError(
-                f"run file {str(path)!r} is in use by {describe(_owner_soon(lp))}: wait for it to finish or "
-                "stop it first (a killed run releases its lock and can then be resumed)") from None
-        info = {"pid": os.getpid(), "host": socket.gethostname(), "purpose": purpose,
-                "command": " ".join(sys.argv[:3]),
-                "since": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}
-        os.ftruncate(fd, 0)
-        os.write(fd, json.dumps(info).encode())
-        _held[key] = [fd, 1]
+            busy = True
+        else:
+            busy = False
+            info = {"pid": os.getpid(), "host": socket.gethostname(), "purpose": purpose,
+                    "command": " ".join(sys.argv[:3]),
+                    "since": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}
+            os.ftruncate(fd, 0)
+            os.write(fd, json.dumps(info).encode())
+            _held[key] = [fd, 1]
+    if busy:  # named outside the guard: waiting for the owner's note must not hold up other threads
+        raise RunFileBusyError(
+            f"run file {str(path)!r} is in use by {describe(_owner_soon(lp))}: wait for it to finish or "
+            "stop it first (a killed run releases its lock and can then be resumed)")
     return lp
 
 
