@@ -126,7 +126,7 @@ def plan() -> list[fd.Variant]:
         v = fd.pack(fd.REFERENCE_PREP, 1.0, s, dt=FILL_DT, group="independent_fills", backend="liggghts")
         out.append(dataclasses.replace(v, name=f"{v.name}_{FIXED_TAG}"))
     # LIGGGHTS without the set-ups of the pull's checkpoints (one per snapshot, every F_0): no
-    # snapshots, no force maps, a checkpoint every 1e6 blocks (the pull has about 1e4)
+    # snapshots or force maps (QUIET)
     for s in SEEDS[::-1]:
         out.append(_engine_fork(fd.pack(fd.REFERENCE_PREP, 1.0, s), "liggghts", True, f"lig_quiet_{FIXED_TAG}",
                                 **QUIET))
@@ -211,8 +211,9 @@ def chaos_summary(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
     for the LIGGGHTS pulls with a set-up at each checkpoint and once for those without."""
     out = []
     for seed in SEEDS:
-        head = f"pack_{fd.REFERENCE_PREP}_Y1_dt{fd._fmt(fd.FULL_DT)}_s{seed}__r{fd._fmt(RATE)}_dt"
-        mine = [r for r in records if r["same_packing"] and r["variant"].startswith(head)]
+        pack = fd.pack(fd.REFERENCE_PREP, 1.0, seed)
+        pulls_of = {fd.fork(pack, RATE, DT * (1 + c)).name for c in (0.0, *CHAOS)}
+        mine = [r for r in records if r["same_packing"] and r["variant"].rsplit("__", 1)[0] in pulls_of]
         numba = [r for r in mine if r["variant"].endswith("__nb_h0")]
         lig = [r for r in mine if r["backend"] == "liggghts" and not r.get("stale_history", True)]
         for setups in (True, False):
@@ -238,7 +239,7 @@ def divergence(runs: Path) -> list[dict[str, Any]]:
 
     out = []
     for seed in SEEDS:
-        base = f"pack_{fd.REFERENCE_PREP}_Y1_dt{fd._fmt(fd.FULL_DT)}_s{seed}__r{fd._fmt(RATE)}_dt{fd._fmt(DT)}"
+        base = fd.fork(fd.pack(fd.REFERENCE_PREP, 1.0, seed), RATE, DT).name
         pa, pb = fd._run_file(runs, base + "__nb_h0"), fd._run_file(runs, f"{base}__lig_quiet_{FIXED_TAG}")
         if not (pa.exists() and pb.exists()):
             continue
@@ -262,13 +263,10 @@ def divergence(runs: Path) -> list[dict[str, Any]]:
 
 
 def _created(path: Path) -> str | None:
-    import h5py
+    """When a run file was created (None without one)."""
+    from granfail.runfile import RunFile
 
-    try:
-        with h5py.File(path, "r") as f:
-            return str(f.attrs["created_utc"])
-    except (OSError, KeyError):
-        return None
+    return str(RunFile(path).attrs["created_utc"]) if path.exists() else None
 
 
 def _with_history(v: fd.Variant) -> str:
@@ -276,7 +274,7 @@ def _with_history(v: fd.Variant) -> str:
     return v.name.rsplit("__", 1)[0]
 
 
-def report(variants: list[fd.Variant], runs: Path) -> list[dict[str, Any]]:
+def report(variants: list[fd.Variant], runs: Path) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     path = RESULTS / "backend_agreement.json"
     old = {r["variant"]: r for r in json.loads(path.read_text()) if "variant" in r} if path.exists() else {}
     records = []
@@ -315,7 +313,7 @@ def report(variants: list[fd.Variant], runs: Path) -> list[dict[str, Any]]:
                  *divergence(runs)]
     path.write_text(json.dumps(records + summaries, indent=1, default=float) + "\n")
     _write_table(records, summaries)
-    return records
+    return records, summaries
 
 
 def _pct(x: Any) -> str:
@@ -332,7 +330,7 @@ def table(records: list[dict[str, Any]], summaries: list[dict[str, Any]] = ()) -
               if r.get("with_history_F_pf_escape") else "-")
         lines.append(
             f"| {r['variant']} | {r['backend']} | {'zero' if r['zero_history'] else 'kept'} | "
-            f"{_stale(r)} | {r['F_pf_first_motion']:.2f} / {r['F_pf_escape']:.2f} | {wh} | "
+            f"{_artefacts(r)} | {r['F_pf_first_motion']:.2f} / {r['F_pf_escape']:.2f} | {wh} | "
             f"{_pct(r.get('dev_F_pf_first_motion_vs_numba_h0'))} / {_pct(r.get('dev_F_pf_escape_vs_numba_h0'))} | "
             f"{r.get('N_b_before_failure', float('nan')):.3f} | {r['steps']:.3g} | {r['wall_s']:.0f} |")
     fills = [r for r in records if not r["same_packing"]]
@@ -344,7 +342,7 @@ def table(records: list[dict[str, Any]], summaries: list[dict[str, Any]] = ()) -
         for r in sorted(fills, key=lambda r: (r["backend"], r["seed"])):
             st = r.get("stress_state_N") or {}
             lines.append(
-                f"| {r['variant']} | {r['backend']} | {_stale(r)} | {r['seed']} | {r['packing_fraction']:.4f} | {r['n_beads']} | "
+                f"| {r['variant']} | {r['backend']} | {_artefacts(r)} | {r['seed']} | {r['packing_fraction']:.4f} | {r['n_beads']} | "
                 f"{r.get('coordination_number', float('nan')):.2f} | {st.get('floor_load', float('nan')):.2f} / "
                 f"{st.get('intruder_floor_load', float('nan')):.2f} / {st.get('side_wall_load', float('nan')):.2f} | "
                 f"{r['F_pf_first_motion']:.2f} / {r['F_pf_escape']:.2f} | {r['steps']:.3g} | {r['wall_s']:.0f} | "
@@ -392,7 +390,7 @@ def table(records: list[dict[str, Any]], summaries: list[dict[str, Any]] = ()) -
     return "\n".join(lines)
 
 
-def _stale(r: dict[str, Any]) -> str:
+def _artefacts(r: dict[str, Any]) -> str:
     """A LIGGGHTS run's two backend artefacts since fixed: the stale history, a set-up per checkpoint."""
     if r["backend"] != "liggghts":
         return "-"
@@ -420,6 +418,11 @@ PROBE_COMMAND = (".venv/bin/python -m granfail.cli run --preset reference -s fil
                  "--force > DIR.log 2>&1")
 
 
+def _probe_kind(run: str) -> str:
+    """'ligcdf' of the probe run 'ligcdf_s7'."""
+    return run.rpartition("_s")[0]
+
+
 def probe_report(folder: Path) -> dict[str, Any]:
     """The probe's records (``folder/<kind>_s<seed>/summary.json``; records of runs whose folders
     are gone are kept from the results file) and, per LIGGGHTS kind, Welch's t against Numba."""
@@ -427,7 +430,7 @@ def probe_report(folder: Path) -> dict[str, Any]:
     records = {r["run"]: r for r in old.get("records", [])}
     for summary in sorted(folder.glob("*_s*/summary.json")):
         run = summary.parent.name
-        kind, _, seed = run.rpartition("_s")
+        kind, seed = _probe_kind(run), run.rpartition("_s")[2]
         if kind not in PROBE_KINDS or not seed.isdigit():
             continue
         d = json.loads(summary.read_text())
@@ -436,10 +439,10 @@ def probe_report(folder: Path) -> dict[str, Any]:
                         "stress_state_N": d["stress_state_N"], "packing_fraction": d["packing_fraction"],
                         "n_beads": d["n_beads"]}
     for run, r in records.items():
-        r["stale_history"] = PROBE_KINDS[run.rpartition("_s")[0]][2]
+        r["stale_history"] = PROBE_KINDS[_probe_kind(run)][2]
     by: dict[str, list[dict[str, Any]]] = {}
-    for run, r in sorted(records.items(), key=lambda kv: (kv[0].rpartition("_s")[0], kv[1]["seed"])):
-        by.setdefault(run.rpartition("_s")[0], []).append(r)
+    for run, r in sorted(records.items(), key=lambda kv: (_probe_kind(kv[0]), kv[1]["seed"])):
+        by.setdefault(_probe_kind(run), []).append(r)
     vals = {k: [r["stress_state_N"]["beads_on_intruder"] for r in rs] for k, rs in by.items()}
     welchs = {k: welch(vals["nb"], v) for k, v in vals.items() if k != "nb" and "nb" in vals}
     out = {"what": "the beads' load on the held intruder at rest after the study's fill on a shallow bed "
@@ -459,7 +462,7 @@ def probe_table(out: dict[str, Any]) -> str:
              "vs Numba: difference (95 % interval) | Welch p | Levene p |", "|---|---|---|---|---|---|---|---|---|"]
     kinds: dict[str, list[dict[str, Any]]] = {}
     for r in out["records"]:
-        kinds.setdefault(r["run"].rpartition("_s")[0], []).append(r)
+        kinds.setdefault(_probe_kind(r["run"]), []).append(r)
     for kind, rs in kinds.items():
         v = [r["stress_state_N"]["beads_on_intruder"] for r in rs]
         w = out["beads_on_intruder_vs_numba"].get(kind)
@@ -493,9 +496,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.report:
         chosen = [v for v in variants if any(fnmatch.fnmatch(v.name, p) for p in args.only)]
         fd.execute(chosen, args.runs, args.jobs, on_done=lambda: report(variants, args.runs))
-    records = report(variants, args.runs)
-    print(table(records, [fill_summary(records), fill_summary(records, stale=True), *chaos_summary(records),
-                          *divergence(args.runs)]))
+    print(table(*report(variants, args.runs)))
     return 0
 
 
