@@ -44,7 +44,7 @@ _UNUSED_RESTITUTION = 0.5
 #: its next contact from it (docs/liggghts.md, "Where the engines differed"). Any factor above 1
 #: gives the model's semantics, the history zeroed the step the contact opens, as long as no pair
 #: crosses the zone, (factor - 1) times the radius sum, in one step: 0.1 mm for two 5 mm beads,
-#: 100 m/s at dt = 1e-6 s. The neighbour cutoff grows by the same zone (2 % of the radius).
+#: 100 m/s at dt = 1e-6 s. The neighbour cutoff grows by the same zone (2 % of the radius sum).
 CONTACT_DISTANCE_FACTOR = 1.02
 
 

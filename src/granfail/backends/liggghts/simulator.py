@@ -413,9 +413,7 @@ class LiggghtsSimulator(Simulator):
         name = f"state_{next(self._counter)}.restart"
         self.process.execute([line("write_restart", name)])
         restart = (self.workdir / name).read_bytes()
-        # A restart file holds no forces, so a restored run starts with a set-up; the saved run
-        # does not (a set-up moves sliding contacts: docs/liggghts.md, "Run boundaries"), so a
-        # save changes nothing and a restore continues as the saved run would after a set-up.
+        # no set-up for the saved run: a set-up moves sliding contacts (see the docstring)
         if not self.config.keep_workdir:
             (self.workdir / name).unlink(missing_ok=True)
         forces = [f for nm, f in self._forces.items() if nm in self._user_forces]
