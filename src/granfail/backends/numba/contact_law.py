@@ -14,6 +14,8 @@ import math
 
 from numba import njit
 
+from .branchless import pick
+
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def contact_force(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, c0, c1, c2, c3, mu,
@@ -38,7 +40,7 @@ def contact_force(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff
     vn = vrx * enx + vry * eny + vrz * enz
     fn = kn * delta - gamman * vn
     if limit_fn:
-        fn = fn if fn > 0.0 else 0.0  # (a NaN stays NaN: the run stops)
+        fn = pick(fn < 0.0, 0.0, fn)  # (a NaN stays NaN: the run stops)
     if not friction:
         return fn, 0.0, 0.0, 0.0, False, 0.0, 0.0, 0.0
     kt = c1 * sqrtval
@@ -69,9 +71,9 @@ def contact_force(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff
         ft2 = ts2 * ratio
         ft3 = ts3 * ratio
         inv_kt = 1.0 / kt
-        xi0 = -ft1 * inv_kt if sliding else xi0
-        xi1 = -ft2 * inv_kt if sliding else xi1
-        xi2 = -ft3 * inv_kt if sliding else xi2
+        xi0 = pick(sliding, -ft1 * inv_kt, xi0)
+        xi1 = pick(sliding, -ft2 * inv_kt, xi1)
+        xi2 = pick(sliding, -ft3 * inv_kt, xi2)
         return fn, ft1, ft2, ft3, sliding, xi0, xi1, xi2
     ft_shear = kt * math.sqrt(xi0 * xi0 + xi1 * xi1 + xi2 * xi2)
     # Coulomb cap without a branch (a quarter of the contacts of a settled bed slide, in no
@@ -79,7 +81,7 @@ def contact_force(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff
     # floor of the denominator only matters when both forces are zero, where the spring is too.
     sliding = ft_shear > ft_friction
     ratio = ft_friction / max(ft_shear, ft_friction, 1e-300)
-    damping = 0.0 if sliding else gammat
+    damping = pick(sliding, 0.0, gammat)
     ft1 = -kt * xi0 * ratio - damping * vtr1
     ft2 = -kt * xi1 * ratio - damping * vtr2
     ft3 = -kt * xi2 * ratio - damping * vtr3

@@ -11,6 +11,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .branchless import pick
 from .codes import ERR_COINCIDENT, ERR_OVERLAP
 from .contact_law import contact_force
 from .stores import (BATCH, L_ADDS, L_CRI, L_CRJ, L_DX, L_DY, L_DZ, L_FNX, L_FNY, L_FNZ, L_FTX, L_FTY, L_FTZ,
@@ -166,38 +167,38 @@ def _lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, cap_total, l
             blk[P_REFF * BATCH + k], blk[P_MEFF * BATCH + k], blk[P_C0 * BATCH + k], blk[P_C1 * BATCH + k],
             blk[P_C2 * BATCH + k], blk[P_C3 * BATCH + k], blk[P_MU * BATCH + k], friction, shear_update, dt,
             xi0_in, xi1_in, xi2_in, cap_total, limit_fn)
-        blk[P_XI0 * BATCH + k] = xi0 if live else (xi0_in if keep else 0.0)
-        blk[P_XI1 * BATCH + k] = xi1 if live else (xi1_in if keep else 0.0)
-        blk[P_XI2 * BATCH + k] = xi2 if live else (xi2_in if keep else 0.0)
+        blk[P_XI0 * BATCH + k] = pick(live, xi0, pick(keep, xi0_in, 0.0))
+        blk[P_XI1 * BATCH + k] = pick(live, xi1, pick(keep, xi1_in, 0.0))
+        blk[P_XI2 * BATCH + k] = pick(live, xi2, pick(keep, xi2_in, 0.0))
         delta_in = blk[P_DELTA * BATCH + k]
-        blk[P_DELTA * BATCH + k] = delta if live else (radsum if coincident else (delta_in if keep else 0.0))
-        fnx = fn * enx if live else 0.0
-        fny = fn * eny if live else 0.0
-        fnz = fn * enz if live else 0.0
-        ft1 = ft1 if live else 0.0
-        ft2 = ft2 if live else 0.0
-        ft3 = ft3 if live else 0.0
+        blk[P_DELTA * BATCH + k] = pick(live, delta, pick(coincident, radsum, pick(keep, delta_in, 0.0)))
+        fnx = pick(live, fn * enx, 0.0)
+        fny = pick(live, fn * eny, 0.0)
+        fnz = pick(live, fn * enz, 0.0)
+        ft1 = pick(live, ft1, 0.0)
+        ft2 = pick(live, ft2, 0.0)
+        ft3 = pick(live, ft3, 0.0)
         buf[L_FNX * BATCH + k] = fnx
         buf[L_FNY * BATCH + k] = fny
         buf[L_FNZ * BATCH + k] = fnz
         buf[L_FTX * BATCH + k] = ft1
         buf[L_FTY * BATCH + k] = ft2
         buf[L_FTZ * BATCH + k] = ft3
-        buf[L_SLIDE * BATCH + k] = 1.0 if (live & sl) else 0.0
+        buf[L_SLIDE * BATCH + k] = pick(live & sl, 1.0, 0.0)
         buf[L_GX * BATCH + k] = fnx + ft1
         buf[L_GY * BATCH + k] = fny + ft2
         buf[L_GZ * BATCH + k] = fnz + ft3
         # en x Ft and the lever arms, not the torques: the products -cr (en x Ft) are formed where
         # they are added (see add_pair, add_row, _walls_of_body), so that with fused
         # multiply-adds every path rounds alike
-        buf[L_TX * BATCH + k] = eny * ft3 - enz * ft2 if live else 0.0
-        buf[L_TY * BATCH + k] = enz * ft1 - enx * ft3 if live else 0.0
-        buf[L_TZ * BATCH + k] = enx * ft2 - eny * ft1 if live else 0.0
-        buf[L_CRI * BATCH + k] = cri if live else 0.0
-        buf[L_CRJ * BATCH + k] = crj if live else 0.0
+        buf[L_TX * BATCH + k] = pick(live, eny * ft3 - enz * ft2, 0.0)
+        buf[L_TY * BATCH + k] = pick(live, enz * ft1 - enx * ft3, 0.0)
+        buf[L_TZ * BATCH + k] = pick(live, enx * ft2 - eny * ft1, 0.0)
+        buf[L_CRI * BATCH + k] = pick(live, cri, 0.0)
+        buf[L_CRJ * BATCH + k] = pick(live, crj, 0.0)
         # (times the inverse: the ratio only guards the overlap limit, and a division is costly)
-        buf[L_RATIO * BATCH + k] = delta * blk[P_INV_RMIN * BATCH + k] if live else (np.inf if coincident else 0.0)
-        buf[L_ADDS * BATCH + k] = 1.0 if (live | coincident | (not own)) else 0.0
+        buf[L_RATIO * BATCH + k] = pick(live, delta * blk[P_INV_RMIN * BATCH + k], pick(coincident, np.inf, 0.0))
+        buf[L_ADDS * BATCH + k] = pick(live | coincident | (not own), 1.0, 0.0)
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})

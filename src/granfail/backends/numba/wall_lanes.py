@@ -7,6 +7,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .branchless import pick
 from .codes import ERR_NONE, ERR_OVERLAP, ERR_THROUGH_WALL, WALL_PLANE
 from .contact_law import contact_force
 from .stores import (BATCH, M_ADDS, M_CR, M_DIST, M_FNX, M_FNY, M_FNZ, M_FTX, M_FTY, M_FTZ, M_GX, M_GY, M_GZ,
@@ -58,14 +59,14 @@ def _wall_lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, cap_tot
         inner = wall_r - rad
         inside = (inner > 0.0) & (rho2 < inner * inner)  # clearly inside the cylinder
         rho = math.sqrt(rho2)
-        dist_cyl = rad if inside else wall_r - rho
+        dist_cyl = pick(inside, rad, wall_r - rho)
         off_axis = rho > 0.0
-        cx = -rx / rho if off_axis else 0.0
-        cy = -ry / rho if off_axis else 0.0
-        enx = nx if plane else cx
-        eny = ny if plane else cy
-        enz = nz if plane else 0.0
-        dist = dist_plane if plane else dist_cyl
+        cx = pick(off_axis, -rx / rho, 0.0)
+        cy = pick(off_axis, -ry / rho, 0.0)
+        enx = pick(plane, nx, cx)
+        eny = pick(plane, ny, cy)
+        enz = pick(plane, nz, 0.0)
+        dist = pick(plane, dist_plane, dist_cyl)
         apart = dist >= rad
         live = (not apart) & (not (dist <= 0.0))  # a NaN distance gives NaN forces (the run stops)
         delta = rad - dist
@@ -79,30 +80,30 @@ def _wall_lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, cap_tot
             rad, blk[Q_MASS * BATCH + k], blk[Q_C0 * BATCH + k], blk[Q_C1 * BATCH + k],
             blk[Q_C2 * BATCH + k], blk[Q_C3 * BATCH + k], blk[Q_MU * BATCH + k], friction, shear_update, dt,
             xi0_in, xi1_in, xi2_in, cap_total, limit_fn)
-        blk[Q_XI0 * BATCH + k] = xi0 if live else (0.0 if apart else xi0_in)
-        blk[Q_XI1 * BATCH + k] = xi1 if live else (0.0 if apart else xi1_in)
-        blk[Q_XI2 * BATCH + k] = xi2 if live else (0.0 if apart else xi2_in)
+        blk[Q_XI0 * BATCH + k] = pick(live, xi0, pick(apart, 0.0, xi0_in))
+        blk[Q_XI1 * BATCH + k] = pick(live, xi1, pick(apart, 0.0, xi1_in))
+        blk[Q_XI2 * BATCH + k] = pick(live, xi2, pick(apart, 0.0, xi2_in))
         delta_in = blk[Q_DELTA * BATCH + k]
-        blk[Q_DELTA * BATCH + k] = delta if live else (0.0 if apart else delta_in)
+        blk[Q_DELTA * BATCH + k] = pick(live, delta, pick(apart, 0.0, delta_in))
         fnx = fn * enx
         fny = fn * eny
         fnz = fn * enz
-        buf[M_FNX * BATCH + k] = fnx if live else 0.0
-        buf[M_FNY * BATCH + k] = fny if live else 0.0
-        buf[M_FNZ * BATCH + k] = fnz if live else 0.0
-        buf[M_GX * BATCH + k] = fnx + ft1 if live else 0.0
-        buf[M_GY * BATCH + k] = fny + ft2 if live else 0.0
-        buf[M_GZ * BATCH + k] = fnz + ft3 if live else 0.0
-        buf[M_TX * BATCH + k] = eny * ft3 - enz * ft2 if live else 0.0
-        buf[M_TY * BATCH + k] = enz * ft1 - enx * ft3 if live else 0.0
-        buf[M_TZ * BATCH + k] = enx * ft2 - eny * ft1 if live else 0.0
-        buf[M_FTX * BATCH + k] = ft1 if live else 0.0
-        buf[M_FTY * BATCH + k] = ft2 if live else 0.0
-        buf[M_FTZ * BATCH + k] = ft3 if live else 0.0
-        buf[M_SLIDE * BATCH + k] = 1.0 if (live & sl) else 0.0
+        buf[M_FNX * BATCH + k] = pick(live, fnx, 0.0)
+        buf[M_FNY * BATCH + k] = pick(live, fny, 0.0)
+        buf[M_FNZ * BATCH + k] = pick(live, fnz, 0.0)
+        buf[M_GX * BATCH + k] = pick(live, fnx + ft1, 0.0)
+        buf[M_GY * BATCH + k] = pick(live, fny + ft2, 0.0)
+        buf[M_GZ * BATCH + k] = pick(live, fnz + ft3, 0.0)
+        buf[M_TX * BATCH + k] = pick(live, eny * ft3 - enz * ft2, 0.0)
+        buf[M_TY * BATCH + k] = pick(live, enz * ft1 - enx * ft3, 0.0)
+        buf[M_TZ * BATCH + k] = pick(live, enx * ft2 - eny * ft1, 0.0)
+        buf[M_FTX * BATCH + k] = pick(live, ft1, 0.0)
+        buf[M_FTY * BATCH + k] = pick(live, ft2, 0.0)
+        buf[M_FTZ * BATCH + k] = pick(live, ft3, 0.0)
+        buf[M_SLIDE * BATCH + k] = pick((live & sl), 1.0, 0.0)
         buf[M_CR * BATCH + k] = cr
         buf[M_DIST * BATCH + k] = dist
-        buf[M_ADDS * BATCH + k] = 0.0 if apart else 1.0
+        buf[M_ADDS * BATCH + k] = pick(apart, 0.0, 1.0)
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
