@@ -81,9 +81,38 @@ def build_pairs(x, rad, large, skin):
                 continue
             if _within(x, rad, k, m, skin):
                 ci, cj, count = _append(ci, cj, count, min(k, m), max(k, m))
-    keys = ci[:count] * n + cj[:count]
-    idx = np.argsort(keys)
-    return ci[:count][idx].copy(), cj[:count][idx].copy()
+    return _sorted_pairs(ci, cj, count, n)
+
+
+@njit(cache=True, error_model="numpy")
+def _sorted_pairs(ci, cj, count, n):
+    """The first ``count`` pairs sorted by first body, then second: a counting sort on the first
+    body and an insertion sort of each body's few partners (no general sort: compiling
+    ``np.argsort`` cost seconds of cold JIT)."""
+    start = np.zeros(n + 1, np.int64)
+    for e in range(count):
+        start[ci[e] + 1] += 1
+    for k in range(n):
+        start[k + 1] += start[k]
+    fill = np.empty(n, np.int64)
+    for k in range(n):
+        fill[k] = start[k]
+    pi = np.empty(count, np.int64)
+    pj = np.empty(count, np.int64)
+    for e in range(count):
+        k = ci[e]
+        pi[fill[k]] = k
+        pj[fill[k]] = cj[e]
+        fill[k] += 1
+    for k in range(n):
+        for a in range(start[k] + 1, start[k + 1]):
+            m = pj[a]
+            b = a - 1
+            while b >= start[k] and pj[b] > m:
+                pj[b + 1] = pj[b]
+                b -= 1
+            pj[b + 1] = m
+    return pi, pj
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
@@ -103,8 +132,9 @@ def _append(ci, cj, count, a, b):
     if count == ci.shape[0]:
         grown_i = np.empty(2 * count, np.int64)
         grown_j = np.empty(2 * count, np.int64)
-        grown_i[:count] = ci
-        grown_j[:count] = cj
+        for e in range(count):  # (a loop, not slices: their shape checks cost seconds of cold JIT)
+            grown_i[e] = ci[e]
+            grown_j[e] = cj[e]
         ci, cj = grown_i, grown_j
     ci[count] = a
     cj[count] = b
