@@ -53,8 +53,12 @@ def test_fork_with_another_contact_law_keeps_the_packing(small_run, tmp_path):
     forked = protocol.fork(path, out, {"simulation.tangential_cap": "total", "simulation.limit_damping": True},
                            progress=False)
     assert forked["status"] == "escaped" and forked["packing_fraction"] == summary["packing_fraction"]
-    assert forked["F_pf_escape"] != summary["F_pf_escape"]  # the law acts
     rf = RunFile(out / protocol.RUN_FILE)
+    # the law acts: the pull takes another path (F_pf itself is read at samples, and may coincide)
+    assert forked["steps"] != summary["steps"]
+    pulled, base = rf.series, RunFile(path).series
+    n = min(len(pulled["time"]), len(base["time"]))
+    assert not np.array_equal(pulled["z_intruder"][:n], base["z_intruder"][:n])
     assert rf.config["simulation"]["tangential_cap"] == "total" and rf.config["simulation"]["limit_damping"] is True
     assert rf.options["tangential_cap"] == "total" and rf.options["limit_damping"] is True
     assert np.array_equal(rf.snapshot(0).positions, RunFile(path).snapshot(0).positions)

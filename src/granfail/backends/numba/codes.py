@@ -1,5 +1,7 @@
 """Status and error codes the compiled kernels of the Numba backend return, and wall shapes."""
 
+# statuses in order of precedence (the kernels combine them with max)
+
 STATUS_DONE = 0
 STATUS_REBUILD = 1
 STATUS_ERROR = 2

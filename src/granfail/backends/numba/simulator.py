@@ -211,7 +211,9 @@ class NumbaSimulator(Simulator):
                          self.pi, self.pj, self.pstore, self.pfn, self.pft, self.pslide, self.pg, *self._chunks,
                          self.wstore, self.wall_off, self.wall_list, self.wall_body, self.wfn, self.wft, self.wslide,
                          self._friction, shear_update, *self._model_flags, self.options.max_overlap_fraction, True,
-                         self.f, self.tq, self.err, self.errval)
+                         self.f, self.tq, self.err, self.errval,
+                         False, 0.0, self.inv_mass, self.inv_inertia, self.x_ref, 0.0,
+                         np.zeros(self._chunks[0].shape[0] - 1, np.int64))  # (no kick)
         self._pull_history()
         bad = ~np.isfinite(self.f).all(axis=1) & (self.err == codes.ERR_NONE)
         self.err[bad] = codes.ERR_NONFINITE
@@ -314,7 +316,7 @@ class NumbaSimulator(Simulator):
             step=self._step, body=k, quantity="displacement per step", value=float(move[k]), state=state)
 
     def _raise_if_error(self, state: dict[str, Any] | None = None) -> None:
-        bad = np.flatnonzero(self.err)
+        bad = np.flatnonzero(self.err > 0)  # (FLAG_REBUILD, -1, is not an error)
         if bad.size == 0:
             return
         k = int(bad[0])

@@ -51,8 +51,9 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
                    pi, pj, pstore, pfn, pft, pslide, pg,
                    chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
                    wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
-                   friction, shear_update, cap_total, limit_fn, max_overlap, store, f, tq, err, errval):
-    """Forces and torques on every body.
+                   friction, shear_update, cap_total, limit_fn, max_overlap, store, f, tq, err, errval,
+                   kick, hdt, inv_mass, inv_inertia, x_ref, skin_half_sq, chunk_status):
+    """Forces and torques on every body, and with ``kick`` the second half-kick of the step.
 
     The bodies are split into contiguous chunks, one per thread (see :func:`partition`). A chunk
     owns its bodies and the pairs whose first body it owns. Pairs whose second body lies in a
@@ -64,38 +65,46 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
     bit-identical for any thread count. Pairs are computed in lanes (see :data:`BATCH`; chunk t
     uses the scratch rows ``lanes[t]``, ``cross_blocks[t]`` and ``events[t]``); their history
     lives in ``pstore``. Per-contact results for snapshots are stored only when ``store``.
+
+    With ``kick``, each chunk ends by flagging its bodies' non-finite forces, adding the second
+    half-kick of velocity Verlet and flagging the bodies whose next drift would leave half the
+    skin (``FLAG_REBUILD``); ``chunk_status[t]`` says whether chunk t has an error
+    (``STATUS_ERROR``), a rebuild flag (``STATUS_REBUILD``) or neither. A chunk's bodies are
+    final once its walk is done (pairs never reach into an earlier chunk, and those reaching
+    into a later one were computed beforehand), so this needs no parallel loop of its own.
     """
     nchunks = chunk_body.shape[0] - 1
-    for t in prange(nchunks):
-        buf = lanes[t]
-        blk = cross_blocks[t]
-        ev = events[t]
-        e = cross_chunk[t]
-        e_end = cross_chunk[t + 1]
-        while e < e_end:
-            # the crossing pairs, a batch at a time, copied into a block of their own
-            n = min(BATCH, e_end - e)
-            for k in range(n):
-                p = np.uint64(cross[e + k])
-                src = pstore[p >> np.uint64(LANE_SHIFT)]
-                lane = p & np.uint64(LANE_MASK)
-                for c in range(PAIR_FIELDS):
-                    blk[c * BATCH + k] = src[c * BATCH + lane]
-                blk[P_OWN * BATCH + k] = 1.0
-                gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
-                ev[k] = p
-            lane_forces(blk, buf, 0, n, friction, shear_update, dt, cap_total, limit_fn)
-            for k in range(n):
-                p = np.uint64(ev[k])
-                dst = pstore[p >> np.uint64(LANE_SHIFT)]
-                lane = p & np.uint64(LANE_MASK)
-                for c in range(P_XI0, PAIR_FIELDS):
-                    dst[c * BATCH + lane] = blk[c * BATCH + k]
-                for c in range(PG_WIDTH):
-                    pg[p, c] = buf[(L_GX + c) * BATCH + k]
-                if store:
-                    store_lane(buf, k, p, pfn, pft, pslide)
-            e += n
+    if cross_chunk[nchunks] > 0:  # (none with one chunk: no parallel loop started for nothing)
+        for t in prange(nchunks):
+            buf = lanes[t]
+            blk = cross_blocks[t]
+            ev = events[t]
+            e = cross_chunk[t]
+            e_end = cross_chunk[t + 1]
+            while e < e_end:
+                # the crossing pairs, a batch at a time, copied into a block of their own
+                n = min(BATCH, e_end - e)
+                for k in range(n):
+                    p = np.uint64(cross[e + k])
+                    src = pstore[p >> np.uint64(LANE_SHIFT)]
+                    lane = p & np.uint64(LANE_MASK)
+                    for c in range(PAIR_FIELDS):
+                        blk[c * BATCH + k] = src[c * BATCH + lane]
+                    blk[P_OWN * BATCH + k] = 1.0
+                    gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
+                    ev[k] = p
+                lane_forces(blk, buf, 0, n, friction, shear_update, dt, cap_total, limit_fn)
+                for k in range(n):
+                    p = np.uint64(ev[k])
+                    dst = pstore[p >> np.uint64(LANE_SHIFT)]
+                    lane = p & np.uint64(LANE_MASK)
+                    for c in range(P_XI0, PAIR_FIELDS):
+                        dst[c * BATCH + lane] = blk[c * BATCH + k]
+                    for c in range(PG_WIDTH):
+                        pg[p, c] = buf[(L_GX + c) * BATCH + k]
+                    if store:
+                        store_lane(buf, k, p, pfn, pft, pslide)
+                e += n
     for t in prange(nchunks):
         b0 = np.uint64(chunk_body[t])
         b1 = np.uint64(chunk_body[t + 1])
@@ -153,6 +162,19 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
             q = base + k1
         walls_of_chunk(b0, b1, x, v, w, wstore, wall_off, wall_list, wall_body, wfn, wft, wslide, buf,
                         friction, shear_update, dt, cap_total, limit_fn, max_overlap, store, f, tq, err, errval)
+        if kick:
+            status = STATUS_DONE
+            for k in range(b0, b1):
+                _flag_nonfinite(k, f, err, errval)
+                for c in range(3):
+                    v[k, c] += hdt * f[k, c] * inv_mass[k]
+                    w[k, c] += hdt * tq[k, c] * inv_inertia[k]
+                if err[k] != ERR_NONE:
+                    status = STATUS_ERROR
+                elif _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
+                    err[k] = FLAG_REBUILD
+                    status = max(status, STATUS_REBUILD)
+            chunk_status[t] = status
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
@@ -191,6 +213,8 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
     """
     n = x.shape[0]
     hdt = 0.5 * dt
+    nchunks = chunk_body.shape[0] - 1
+    chunk_status = np.zeros(nchunks, np.int64)
     # The state may come from a rebuild or a restore: check the first drift here; later steps
     # are checked in the kick loop, in parallel.
     for k in range(n):
@@ -207,21 +231,12 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
                        pi, pj, pstore, pfn, pft, pslide, pg,
                        chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
                        wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
-                       friction, nsteps > 0, cap_total, limit_fn, max_overlap, s == nsteps - 1, f, tq, err, errval)
-        for k in prange(n):
-            _flag_nonfinite(k, f, err, errval)
-            for c in range(3):
-                v[k, c] += hdt * f[k, c] * inv_mass[k]
-                w[k, c] += hdt * tq[k, c] * inv_inertia[k]
-            if err[k] == ERR_NONE and _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
-                err[k] = FLAG_REBUILD
-        rebuild = False
-        for k in range(n):
-            if err[k] != ERR_NONE:
-                if err[k] != FLAG_REBUILD:
-                    return s + 1, STATUS_ERROR
-                rebuild = True
-                err[k] = ERR_NONE
-        if rebuild:
-            return s + 1, STATUS_REBUILD
+                       friction, nsteps > 0, cap_total, limit_fn, max_overlap, s == nsteps - 1, f, tq, err, errval,
+                       True, hdt, inv_mass, inv_inertia, x_ref, skin_half_sq, chunk_status)
+        # (the bodies flagged for a rebuild keep FLAG_REBUILD in err until the next step starts them)
+        status = STATUS_DONE
+        for t in range(nchunks):
+            status = max(status, chunk_status[t])
+        if status != STATUS_DONE:
+            return s + 1, status
     return nsteps, STATUS_DONE
