@@ -227,12 +227,14 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
                 w[k, c] += hdt * tq[k, c] * inv_inertia[k]
                 x[k, c] += dt * v[k, c]
         time = (step0 + s + 1) * dt
+        # (the flags passed as expressions, not literals: a literal True would type as another
+        # signature than the Python caller's bool and compile the whole step a second time)
         compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
                        pi, pj, pstore, pfn, pft, pslide, pg,
                        chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
                        wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
                        friction, nsteps > 0, cap_total, limit_fn, max_overlap, s == nsteps - 1, f, tq, err, errval,
-                       True, hdt, inv_mass, inv_inertia, x_ref, skin_half_sq, chunk_status)
+                       nsteps > 0, hdt, inv_mass, inv_inertia, x_ref, skin_half_sq, chunk_status)
         # (the bodies flagged for a rebuild keep FLAG_REBUILD in err until the next step starts them)
         status = STATUS_DONE
         for t in range(nchunks):
