@@ -23,7 +23,7 @@ from typing import Callable
 
 #: Steps of a probe chunk: long enough to time (a step of the 2,500-bead column takes 0.1-0.7 ms), short
 #: enough that a probe with spinning threads on a busy machine costs well under a second (each
-#: of a step's four parallel regions can wait a scheduler time slice there, milliseconds).
+#: of a step's parallel regions can wait a scheduler time slice there, milliseconds).
 PROBE_STEPS = 4
 #: The first chunk (untimed: first touches of the engine's scratch memory).
 WARMUP_STEPS = 1
