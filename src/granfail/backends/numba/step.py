@@ -220,12 +220,21 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
     for k in range(n):
         if _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
             return 0, STATUS_REBUILD
+    # The first half-kick and the drift over flat component arrays, the inverse mass and inertia
+    # repeated per component: one loop over 3n numbers vectorises (a loop over bodies with one
+    # over their three components does not). The same operations on the same numbers.
+    xf, vf, wf, ff, tqf = x.reshape(-1), v.reshape(-1), w.reshape(-1), f.reshape(-1), tq.reshape(-1)
+    im3 = np.empty(3 * n)
+    ii3 = np.empty(3 * n)
+    for k in range(n):
+        for c in range(3):
+            im3[3 * k + c] = inv_mass[k]
+            ii3[3 * k + c] = inv_inertia[k]
     for s in range(nsteps):
-        for k in prange(n):
-            for c in range(3):
-                v[k, c] += hdt * f[k, c] * inv_mass[k]
-                w[k, c] += hdt * tq[k, c] * inv_inertia[k]
-                x[k, c] += dt * v[k, c]
+        for e in prange(3 * n):
+            vf[e] += hdt * ff[e] * im3[e]
+            wf[e] += hdt * tqf[e] * ii3[e]
+            xf[e] += dt * vf[e]
         time = (step0 + s + 1) * dt
         # (the flags passed as expressions, not literals: a literal True would type as another
         # signature than the Python caller's bool and compile the whole step a second time)
