@@ -216,7 +216,7 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
     nchunks = chunk_body.shape[0] - 1
     chunk_status = np.zeros(nchunks, np.int64)
     # The state may come from a rebuild or a restore: check the first drift here; later steps
-    # are checked in the kick loop, in parallel.
+    # are checked at the end of each chunk's walk (see compute_forces), in parallel.
     for k in range(n):
         if _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
             return 0, STATUS_REBUILD
