@@ -114,7 +114,11 @@ def lane_forces(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_f
     """Contact forces of lanes ``k0:k1`` (see :func:`_lane_forces_loop`), with the
     SPEC law compiled in as constants where no contact-law option is on: a run-time test of an
     option inside the loop stops it from vectorising (measured 15-20 % slower), and the options'
-    loop is a call of its own, compiled once, not inlined into every caller."""
+    loop is a call of its own, compiled once, not inlined into every caller. The lane bounds are
+    made unsigned here, whatever the caller passes, so that the options' loop has one signature
+    (a signed and an unsigned caller compiled it twice, and the step took ~10 s longer to JIT)."""
+    k0 = np.uint64(k0)
+    k1 = np.uint64(k1)
     if cap_total or limit_fn:
         lane_forces_with_options(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)
     else:

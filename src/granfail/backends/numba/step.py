@@ -93,7 +93,7 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
                     blk[P_OWN * BATCH + k] = 1.0
                     gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
                     ev[k] = p
-                lane_forces(blk, buf, np.uint64(0), np.uint64(n), friction, shear_update, dt, cap_total, limit_fn)
+                lane_forces(blk, buf, 0, n, friction, shear_update, dt, cap_total, limit_fn)
                 for k in range(n):
                     p = np.uint64(ev[k])
                     dst = pstore[p >> np.uint64(LANE_SHIFT)]

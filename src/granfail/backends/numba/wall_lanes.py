@@ -18,7 +18,10 @@ from .stores import (BATCH, M_ADDS, M_CR, M_DIST, M_FNX, M_FNY, M_FNZ, M_FTX, M_
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def wall_lane_forces(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn):
-    """Wall lanes ``k0:k1``: the SPEC law inlined, the options' loop called (why: :func:`.pair_lanes.lane_forces`)."""
+    """Wall lanes ``k0:k1``: the SPEC law inlined, the options' loop called, the bounds unsigned
+    (why: :func:`.pair_lanes.lane_forces`)."""
+    k0 = np.uint64(k0)
+    k1 = np.uint64(k1)
     if cap_total or limit_fn:
         wall_lane_forces_with_options(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)
     else:
