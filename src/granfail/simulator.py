@@ -68,6 +68,11 @@ class SimulatorOptions:
         while that is faster (a busy machine, where spinning threads wait for each other),
         probing the asked count now and then. Results do not depend on it (they are the same
         for any thread count). Turn it off to time a fixed thread count.
+    thread_balance : bool
+        Numba with more than one thread: count the cycles each thread spends on its share of a
+        step and move the split of the bodies between threads until they finish together (one
+        core of a shared machine can be slower than another for minutes). Results do not depend
+        on it (they are the same for any split); turn it off to time the even split.
     """
 
     dt: float = 5e-7
@@ -82,6 +87,7 @@ class SimulatorOptions:
     tangential_cap: str = "spring"
     limit_damping: bool = False
     thread_fallback: bool = True
+    thread_balance: bool = True
 
     def __post_init__(self) -> None:
         check_real(self.dt, "dt", low=0.0, low_open=True)
@@ -108,6 +114,9 @@ class SimulatorOptions:
         if not isinstance(self.thread_fallback, (bool, np.bool_)):
             raise ConfigError(f"thread_fallback = {self.thread_fallback!r} must be True or False")
         object.__setattr__(self, "thread_fallback", bool(self.thread_fallback))
+        if not isinstance(self.thread_balance, (bool, np.bool_)):
+            raise ConfigError(f"thread_balance = {self.thread_balance!r} must be True or False")
+        object.__setattr__(self, "thread_balance", bool(self.thread_balance))
 
     @property
     def spec_contact_law(self) -> bool:

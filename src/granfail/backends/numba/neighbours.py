@@ -141,8 +141,25 @@ def _append(ci, cj, count, a, b):
     return ci, cj, count + 1
 
 
-def partition(pi, pj, n, nchunks):
-    """Split bodies into ``nchunks`` contiguous chunks with about equal numbers of pairs.
+def partition(pi, pj, n, nchunks, shares=None):
+    """Split bodies into ``nchunks`` contiguous chunks with about equal numbers of pairs, or
+    about the fractions ``shares`` of the pairs (one per chunk, summing to 1).
+
+    Returns what :func:`split_at` returns for those chunks.
+    """
+    npairs = pi.shape[0]
+    first = np.searchsorted(pi, np.arange(n + 1))  # first pair whose first body is >= k
+    if shares is None:
+        cut = np.arange(nchunks + 1) / max(nchunks, 1)
+    else:
+        cut = np.concatenate(([0.0], np.cumsum(shares)))
+    bounds = np.searchsorted(first, cut * npairs)
+    bounds[0], bounds[-1] = 0, n
+    return split_at(pi, pj, n, np.maximum.accumulate(np.minimum(bounds, n)))
+
+
+def split_at(pi, pj, n, chunk_body):
+    """The chunks whose bodies start at ``chunk_body`` (``chunk_body[0] = 0``, last ``n``).
 
     Returns ``(chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes,
     cross_blocks, events)``: chunk t owns bodies ``chunk_body[t]:chunk_body[t+1]`` and pairs
@@ -153,11 +170,9 @@ def partition(pi, pj, n, nchunks):
     and ``events`` are each chunk's scratch rows for :func:`compute_forces`. Mark the crossing
     pairs in the pair store with :func:`mark_own_pairs`.
     """
-    npairs = pi.shape[0]
-    first = np.searchsorted(pi, np.arange(n + 1))  # first pair whose first body is >= k
-    bounds = np.searchsorted(first, np.arange(nchunks + 1) * npairs / max(nchunks, 1))
-    bounds[0], bounds[-1] = 0, n
-    chunk_body = np.maximum.accumulate(np.minimum(bounds, n)).astype(np.int64)
+    chunk_body = np.asarray(chunk_body, np.int64)
+    nchunks = chunk_body.shape[0] - 1
+    first = np.searchsorted(pi, np.arange(n + 1))
     chunk_pair = first[chunk_body].astype(np.int64)
     owner = np.searchsorted(chunk_body, np.arange(n), side="right") - 1
     cross = np.flatnonzero(owner[pi] != owner[pj]).astype(np.int64)

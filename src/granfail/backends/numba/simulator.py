@@ -16,6 +16,7 @@ from ...scene import Bodies, CylinderWall, ExternalForce, PlaneWall, Scene
 from ...simulator import Simulator, SimulatorOptions, body_indices
 from ...snapshot import ContactSet, Snapshot
 from . import codes, neighbours, step, stores, wall_lanes
+from .thread_balance import ChunkBalancer
 from .thread_governor import ThreadGovernor
 
 _ERROR_NAMES = {codes.ERR_NONFINITE: "force (non-finite)", codes.ERR_OVERLAP: "overlap",
@@ -189,9 +190,31 @@ class NumbaSimulator(Simulator):
                                                    self._wall_mat, self._coef, self._mu, self.wxi, self.wdelta)
 
     def _split_between_threads(self, nchunks: int) -> None:
-        """Split bodies and pairs into ``nchunks`` chunks (one per thread; see neighbours.partition)."""
-        self._chunks = neighbours.partition(self.pi, self.pj, self.n_bodies, nchunks)
+        """Split bodies and pairs into ``nchunks`` chunks (one per thread; see neighbours.partition),
+        with the balancer's shares when it balances that many."""
+        balancer = self._balancer(nchunks)
+        shares = None if balancer is None else balancer.shares
+        self._chunks = neighbours.partition(self.pi, self.pj, self.n_bodies, nchunks, shares)
         stores.mark_own_pairs(self.pstore, self._chunks[2])
+        self._chunk_cycles = np.zeros(nchunks, np.uint64)
+
+    def _balancer(self, nchunks: int) -> ChunkBalancer | None:
+        """The balance of the chunks between threads (see :mod:`.thread_balance`), kept while the
+        chunk count stays; ``None`` for one chunk or with ``options.thread_balance`` off."""
+        if nchunks < 2 or not self.options.thread_balance:
+            return None
+        if getattr(self, "_chunk_balancer", None) is None or self._chunk_balancer.nchunks != nchunks:
+            self._chunk_balancer = ChunkBalancer(nchunks)
+        return self._chunk_balancer
+
+    def _rebalance(self, threads: int, steps: int) -> None:
+        """Feed the cycles of the last call to the balancer; split again if it moved the shares.
+        Calls run on fewer threads than chunks (a fallback to one thread) are not used."""
+        nchunks = self._chunks[0].shape[0] - 1
+        balancer = self._balancer(nchunks)
+        if balancer is not None and threads >= nchunks and balancer.record(self._chunk_cycles, steps):
+            self._split_between_threads(nchunks)
+        self._chunk_cycles[:] = 0
 
     def _pull_history(self) -> None:
         """Copy the shear history and overlaps out of the kernels' pair and wall stores (after
@@ -213,7 +236,8 @@ class NumbaSimulator(Simulator):
                          self._friction, shear_update, *self._model_flags, self.options.max_overlap_fraction, True,
                          self.f, self.tq, self.err, self.errval,
                          False, 0.0, self.inv_mass, self.inv_inertia, self.x_ref, 0.0,
-                         np.zeros(self._chunks[0].shape[0] - 1, np.int64))  # (no kick)
+                         np.zeros(self._chunks[0].shape[0] - 1, np.int64),  # (no kick)
+                         np.zeros(self._chunks[0].shape[0] - 1, np.uint64))  # (not timed)
         self._pull_history()
         bad = ~np.isfinite(self.f).all(axis=1) & (self.err == codes.ERR_NONE)
         self.err[bad] = codes.ERR_NONFINITE
@@ -274,6 +298,7 @@ class NumbaSimulator(Simulator):
         governor = self._governor()
         while remaining > 0:
             chunk = min(remaining, self.options.chunk_steps)
+            threads = self.threads
             if governor is not None:
                 threads, chunk = governor.plan(chunk)
                 numba.set_num_threads(threads)
@@ -285,10 +310,12 @@ class NumbaSimulator(Simulator):
                 self.ext0, self.extrate, self.ext_t0, self._gravity,
                 self.pi, self.pj, self.pstore, self.pfn, self.pft, self.pslide, self.pg, *self._chunks,
                 self.wstore, self.wall_off, self.wall_list, self.wall_body, self.wfn, self.wft, self.wslide,
-                self._friction, *self._model_flags, self.options.max_overlap_fraction, self.err, self.errval)
+                self._friction, *self._model_flags, self.options.max_overlap_fraction, self.err, self.errval,
+                self._chunk_cycles)
             if governor is not None:
                 governor.record(threads, int(taken), time.perf_counter() - started)
             self._pull_history()
+            self._rebalance(threads, int(taken))
             self._step += int(taken)
             remaining -= int(taken)
             if status == codes.STATUS_REBUILD:

@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit, prange
 
 from .codes import ERR_NONE, ERR_NONFINITE, FLAG_REBUILD, STATUS_DONE, STATUS_ERROR, STATUS_REBUILD
+from .cycles import cycles
 from .pair_lanes import add_pair, add_row, gather_lane, hold, lane_forces, put, store_lane
 from .stores import (BATCH, L_ADDS, L_CRI, L_CRJ, L_GX, L_GY, L_GZ, L_RATIO, L_TX, L_TY, L_TZ, LANE_MASK,
                      LANE_SHIFT, P_OWN, P_XI0, PAIR_FIELDS, PG_WIDTH, block_span)
@@ -52,7 +53,7 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
                    chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
                    wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
                    friction, shear_update, cap_total, limit_fn, max_overlap, store, f, tq, err, errval,
-                   kick, hdt, inv_mass, inv_inertia, x_ref, skin_half_sq, chunk_status):
+                   kick, hdt, inv_mass, inv_inertia, x_ref, skin_half_sq, chunk_status, chunk_cycles):
     """Forces and torques on every body, and with ``kick`` the second half-kick of the step.
 
     The bodies are split into contiguous chunks, one per thread (see :func:`partition`). A chunk
@@ -72,10 +73,15 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
     (``STATUS_ERROR``), a rebuild flag (``STATUS_REBUILD``) or neither. A chunk's bodies are
     final once its walk is done (pairs never reach into an earlier chunk, and those reaching
     into a later one were computed beforehand), so this needs no parallel loop of its own.
+
+    ``chunk_cycles[t]`` gains the cycles chunk t's thread spent on its work (its share of the
+    crossing pairs and its walk; see :mod:`.cycles`), for the balance of the chunks between
+    threads.
     """
     nchunks = chunk_body.shape[0] - 1
     if cross_chunk[nchunks] > 0:  # (none with one chunk: no parallel loop started for nothing)
         for t in prange(nchunks):
+            started = cycles()
             buf = lanes[t]
             blk = cross_blocks[t]
             ev = events[t]
@@ -105,7 +111,9 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
                     if store:
                         store_lane(buf, k, p, pfn, pft, pslide)
                 e += n
+            chunk_cycles[t] += cycles() - started
     for t in prange(nchunks):
+        started = cycles()
         b0 = np.uint64(chunk_body[t])
         b1 = np.uint64(chunk_body[t + 1])
         buf = lanes[t]
@@ -175,6 +183,7 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
                     err[k] = FLAG_REBUILD
                     status = max(status, STATUS_REBUILD)
             chunk_status[t] = status
+        chunk_cycles[t] += cycles() - started
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
@@ -202,7 +211,7 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
               pi, pj, pstore, pfn, pft, pslide, pg,
               chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
               wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
-              friction, cap_total, limit_fn, max_overlap, err, errval):
+              friction, cap_total, limit_fn, max_overlap, err, errval, chunk_cycles):
     """Take up to ``nsteps`` velocity-Verlet steps.
 
     Returns ``(steps_taken, status)``: ``STATUS_DONE``, ``STATUS_REBUILD`` (the next drift would
@@ -210,6 +219,7 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
     caller rebuilds and calls again) or ``STATUS_ERROR`` (see ``err``/``errval`` per body).
     Per-contact results for snapshots are stored at the last step only (see
     :func:`compute_forces`); a chunk that returns early for a rebuild is followed by another.
+    ``chunk_cycles[t]`` gains the cycles thread chunk t spent on its work in these steps.
     """
     n = x.shape[0]
     hdt = 0.5 * dt
@@ -243,7 +253,7 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
                        chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
                        wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
                        friction, nsteps > 0, cap_total, limit_fn, max_overlap, s == nsteps - 1, f, tq, err, errval,
-                       nsteps > 0, hdt, inv_mass, inv_inertia, x_ref, skin_half_sq, chunk_status)
+                       nsteps > 0, hdt, inv_mass, inv_inertia, x_ref, skin_half_sq, chunk_status, chunk_cycles)
         # (the bodies flagged for a rebuild keep FLAG_REBUILD in err until the next step starts them)
         status = STATUS_DONE
         for t in range(nchunks):
