@@ -17,12 +17,12 @@ matplotlib.use("Agg")  # files, not windows: the scripts run unattended too
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from granfail import config, protocol  # noqa: E402
+from granfail import config, protocol, study  # noqa: E402
 from granfail.protocol import PHASES  # noqa: E402
 from granfail.runfile import RunFile  # noqa: E402
 
 __all__ = ["BIRTH_RANGE_COLOURS", "QUICK", "ensure_run", "mark_failure", "parser", "ph_table", "plt",
-           "pull_until_escape", "run_config", "save"]
+           "pull_until_escape", "run_config", "save", "study_folder", "study_grid", "study_run"]
 
 #: One colour per birth range, kept across figures (SPEC section 6: strong > 2.5, medium 1-2.5,
 #: weak < 1, in units of the mean normal force).
@@ -69,14 +69,42 @@ def ensure_run(args: argparse.Namespace, name: str = "pullout", **changes) -> Ru
     if args.run is not None:
         return RunFile(args.run)
     folder = args.out / "runs" / f"{name}-{'quick' if args.quick else 'study'}-{args.backend}"
+    return _finished_run(folder, run_config(args.quick, **changes), args.backend)
+
+
+def study_grid(quick: bool) -> dict:
+    """The grid of the study of SPEC section 7 (``failure_force_vs_height.py`` runs all of it):
+    both column diameters, the filling heights, both friction sets, three fills each."""
+    heights = [1.0, 1.5] if quick else list(study.STUDY_GRID["scene.fill_height"])
+    return {"scene.column_diameter": [1.49, 1.75], "scene.fill_height": heights,
+            "scene.friction": ["table1", "low"], "seed": [1, 2] if quick else [0, 1, 2]}
+
+
+def study_folder(args: argparse.Namespace) -> Path:
+    """Where the study's runs are kept: one sub-folder per grid point (``granfail.study.sweep``)."""
+    return args.out / "runs" / f"study-{'quick' if args.quick else 'study'}-{args.backend}"
+
+
+def study_run(args: argparse.Namespace, point: dict) -> RunFile:
+    """The run of one point of :func:`study_grid` (keys in the grid's order): the study's own if
+    it has made it, else made now in the study's folder, where the study will find it."""
+    grid = study_grid(args.quick)
+    if list(point) != list(grid) or any(point[k] not in grid[k] for k in grid):
+        raise ValueError(f"{point} is not a point of the study grid {grid}")
+    folder = study_folder(args) / study.point_name(point)
+    return _finished_run(folder, run_config(args.quick, **point), args.backend)
+
+
+def _finished_run(folder: Path, cfg: dict, backend: str) -> RunFile:
+    """The finished run in ``folder``: reused, resumed if an earlier call was interrupted, or made."""
     path = folder / protocol.RUN_FILE
     if path.exists():
         rf = RunFile(path)
         if rf.finished:
             return rf
-        protocol.resume(path, backend=args.backend)
+        protocol.resume(path, backend=backend)
         return RunFile(path)
-    protocol.run(run_config(args.quick, **changes), folder, backend=args.backend, overwrite=True)
+    protocol.run(cfg, folder, backend=backend, overwrite=True)
     return RunFile(path)
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np  # noqa: E402
 
-from _gallery import parser, plt, run_config, save  # noqa: E402
+from _gallery import parser, plt, run_config, save, study_folder, study_grid  # noqa: E402
 from granfail import study  # noqa: E402
 
 
@@ -28,11 +28,9 @@ def main(argv=None):
     if args.run is not None:
         raise SystemExit("failure_force_vs_height.py runs its own grid (a study); --run is not used")
     base = run_config(args.quick)
-    heights = [1.0, 1.5] if args.quick else list(study.STUDY_GRID["scene.fill_height"])
-    seeds = [1, 2] if args.quick else [0, 1, 2]
-    grid = {"scene.column_diameter": [1.49, 1.75], "scene.fill_height": heights,
-            "scene.friction": ["table1", "low"], "seed": seeds}
-    folder = args.out / "runs" / f"study-{'quick' if args.quick else 'study'}-{args.backend}"
+    grid = study_grid(args.quick)
+    heights, seeds = grid["scene.fill_height"], grid["seed"]
+    folder = study_folder(args)
 
     # %%
     # The grid: one run per point, made (or resumed) by granfail.study.sweep, reused next time.
