@@ -126,6 +126,14 @@ def lane_forces(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_f
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
+def lane_forces_called(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn):
+    """:func:`lane_forces` as a call of its own, compiled once, for the few lanes where a call
+    costs nothing that shows (the crossing pairs, 3 % of a column's pairs with two threads):
+    inlined there too, the lane loop was a second copy in the step, seconds of cold JIT."""
+    lane_forces(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def lane_forces_with_options(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn):
     """:func:`_lane_forces_loop` with the options as run-time values (not inlined)."""
     _lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)

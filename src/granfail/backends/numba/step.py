@@ -23,10 +23,16 @@ from numba import njit, prange
 
 from .codes import ERR_NONE, ERR_NONFINITE, FLAG_REBUILD, STATUS_DONE, STATUS_ERROR, STATUS_REBUILD
 from .cycles import cycles
-from .pair_lanes import add_pair, add_row, gather_lane, hold, lane_forces, put, store_lane
+from .pair_lanes import add_pair, add_row, gather_lane, hold, lane_forces, lane_forces_called, put, store_lane
 from .stores import (BATCH, L_ADDS, L_CRI, L_CRJ, L_GX, L_GY, L_GZ, L_RATIO, L_TX, L_TY, L_TZ, LANE_MASK,
                      LANE_SHIFT, P_OWN, P_XI0, PAIR_FIELDS, PG_WIDTH, block_span)
 from .wall_lanes import walls_of_chunk
+
+#: Numba's parallel transformations limited to the explicit ``prange`` loops: the kernels have
+#: no array expressions, reductions or comprehensions to parallelise, and looking for them (and
+#: trying to fuse the loops, which depend on each other) took 7 s of the step's cold compile.
+PRANGE_ONLY = {"prange": True, "fusion": False, "comprehension": False, "reduction": False, "inplace_binop": False,
+               "setitem": False, "numpy": False, "stencil": False}
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
@@ -47,7 +53,7 @@ def _start_body(k, f, tq, err, errval, mass, gravity, ext0, extrate, ext_t0, tim
     errval[k] = 0.0
 
 
-@njit(cache=True, parallel=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=True, parallel=PRANGE_ONLY, error_model="numpy", fastmath={"contract"})
 def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
                    pi, pj, pstore, pfn, pft, pslide, pg,
                    chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
@@ -99,7 +105,7 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
                     blk[P_OWN * BATCH + k] = 1.0
                     gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
                     ev[k] = p
-                lane_forces(blk, buf, 0, n, friction, shear_update, dt, cap_total, limit_fn)
+                lane_forces_called(blk, buf, 0, n, friction, shear_update, dt, cap_total, limit_fn)
                 for k in range(n):
                     p = np.uint64(ev[k])
                     dst = pstore[p >> np.uint64(LANE_SHIFT)]
@@ -204,7 +210,7 @@ def _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
     return px * px + py * py + pz * pz > skin_half_sq
 
 
-@njit(cache=True, parallel=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=True, parallel=PRANGE_ONLY, error_model="numpy", fastmath={"contract"})
 def run_chunk(nsteps, step0, dt, skin_half_sq,
               x, v, w, f, tq, x_ref, mass, inv_mass, inv_inertia,
               ext0, extrate, ext_t0, gravity,
