@@ -39,11 +39,12 @@ def main(argv=None):
     if not args.quick:
         extra_grid = {"scene.bead_diameter": [0.003], "scene.column_diameter": [1.49], "seed": seeds}
         extra += [dict(r, variant="3 mm beads") for r in study.sweep(base, extra_grid, folder, backend=args.backend,
-                                                                  plot=False, max_workers=2)]
+                                                                  plot=False, max_workers=2, tag="3mm")]
         for key, low in (("scene.mu_intruder_bead", 0.40), ("scene.mu_bead_bead", 0.35), ("scene.mu_bead_side", 0.25)):
             g = {key: [low], "seed": seeds}
             extra += [dict(r, variant=f"{key.split('.')[1]} = {low}")
-                      for r in study.sweep(base, g, folder, backend=args.backend, plot=False, max_workers=2)]
+                      for r in study.sweep(base, g, folder, backend=args.backend, plot=False, max_workers=2,
+                                           tag=key.split(".")[1])]
 
     # %%
     colours = {1.49: "C0", 1.75: "C1"}

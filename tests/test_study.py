@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 
 import pytest
 
@@ -72,6 +73,21 @@ def test_interrupted_study_picks_up(local_sweep):
     assert (done / "summary.json").stat().st_mtime_ns == stamp      # not run again
     assert (lost / "summary.json").exists()
     assert [r["F_pf_escape"] for r in again] == [r["F_pf_escape"] for r in rows]   # reproducible
+
+
+@needs_numba
+def test_a_tagged_grid_in_the_same_folder_reuses_its_runs_and_keeps_the_first_table(local_sweep):
+    out, rows = local_sweep
+    first = (out / study.TABLE_FILE).read_text()
+    stamp = (out / rows[0]["name"] / "summary.json").stat().st_mtime_ns
+    again = study.sweep(BASE, {"seed": [1]}, out, max_workers=1, plot=False, tag="one-fill")
+    assert again[0]["F_pf_escape"] == rows[0]["F_pf_escape"]
+    assert (out / rows[0]["name"] / "summary.json").stat().st_mtime_ns == stamp   # reused, not run again
+    assert (out / study.TABLE_FILE).read_text() == first
+    assert len(list(csv.DictReader(open(out / "study-one-fill.csv")))) == 1
+    assert json.loads((out / "study-one-fill.json").read_text())["grid"] == {"seed": [1]}
+    with pytest.raises(ConfigError, match="tag = 'a/b'"):
+        study.sweep(BASE, {"seed": [1]}, out, tag="a/b")
 
 
 @needs_numba

@@ -121,7 +121,7 @@ def run_point(cfg: Mapping[str, Any], out_dir: str, backend: str | None = None, 
 def sweep(base: Mapping[str, Any], grid: Mapping[str, Sequence[Any]], out_dir: str | Path, *,
           executor: Executor | None = None, max_workers: int | None = None, backend: str | None = None,
           on_result: Callable[[dict[str, Any]], None] | None = None, plot: bool = True,
-          force: bool = False) -> list[dict[str, Any]]:
+          force: bool = False, tag: str | None = None) -> list[dict[str, Any]]:
     """Run every grid point as an independent run; write the table (and plot); return its rows.
 
     Parameters
@@ -138,13 +138,20 @@ def sweep(base: Mapping[str, Any], grid: Mapping[str, Sequence[Any]], out_dir: s
     force : bool
         Run every point again, even one whose folder holds a finished run (default: a finished
         point is reused when its whole config matches, and refused when it does not).
+    tag : str, optional
+        Several grids sharing one folder (and so their common points' runs): the table files of
+        this one are ``study-TAG.json``, ``study-TAG.csv`` (and the plot ``F_pf_vs_H-TAG.png``).
     """
     from .protocol.plan import make_plan
 
     if max_workers is not None and (isinstance(max_workers, bool) or max_workers < 1):
         raise ConfigError(f"max_workers = {max_workers!r} must be an integer >= 1")
 
+    if tag is not None and (not isinstance(tag, str) or not tag or not all(c.isalnum() or c in "-_." for c in tag)):
+        raise ConfigError(f"tag = {tag!r} must be a non-empty name of letters, digits, '-', '_' or '.'")
     out = Path(out_dir)
+    points_file, table_file, plot_file = (POINTS_FILE, TABLE_FILE, PLOT_FILE) if tag is None else (
+        f"study-{tag}.json", f"study-{tag}.csv", f"F_pf_vs_H-{tag}.png")
     points = grid_points(grid)
     configs = []
     for point in points:
@@ -157,7 +164,7 @@ def sweep(base: Mapping[str, Any], grid: Mapping[str, Sequence[Any]], out_dir: s
         configs.append(cfg)
     out.mkdir(parents=True, exist_ok=True)
     names = [point_name(p) for p in points]
-    (out / POINTS_FILE).write_text(json.dumps({"grid": dict(grid), "base": dict(base),
+    (out / points_file).write_text(json.dumps({"grid": dict(grid), "base": dict(base),
                                                "points": [{"name": n, "point": p} for n, p in zip(names, points)]},
                                               indent=2, default=str) + "\n")
     own = executor is None
@@ -183,9 +190,9 @@ def sweep(base: Mapping[str, Any], grid: Mapping[str, Sequence[Any]], out_dir: s
         if own:
             executor.shutdown(wait=True, cancel_futures=True)
     ordered = [rows[k] for k in sorted(rows)]
-    write_table(ordered, out / TABLE_FILE)
+    write_table(ordered, out / table_file)
     if plot:
-        plot_study(ordered, out / PLOT_FILE)
+        plot_study(ordered, out / plot_file)
     return ordered
 
 
