@@ -115,3 +115,34 @@ def test_options_are_validated_and_stored():
     assert not opts.spec_contact_law and SimulatorOptions().spec_contact_law
     sim = Simulator.create("numba", sphere_on_floor(), dt=1e-7, **BOTH)
     assert sim.options.tangential_cap == "total" and sim.options.limit_damping
+
+
+_COMPILES_ONLY_WHAT_IS_USED = """
+import numpy as np
+from numba import njit
+from granfail.backends.numba import pair_lanes, stores, wall_lanes
+
+@njit(error_model="numpy")  # (inlined lane code takes its caller's error model)
+def lanes(blk, buf, law):
+    pair_lanes.lane_forces(blk, buf, 0, 4, True, True, 1e-6, law)
+
+blk = np.zeros(stores.PAIR_FIELDS * stores.BATCH)
+buf = np.zeros(stores.LANE_FIELDS * stores.BATCH)
+lanes(blk, buf, None)
+print(len(pair_lanes.lane_forces_with_options.signatures), end=" ")
+lanes(blk, buf, (True, False))
+print(len(pair_lanes.lane_forces_with_options.signatures))
+"""
+
+
+def test_runs_of_the_spec_law_do_not_compile_the_options_loops(tmp_path):
+    # a fresh process and cache: what the first run on a machine compiles
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    out = subprocess.run([sys.executable, "-c", _COMPILES_ONLY_WHAT_IS_USED], env=env, capture_output=True,
+                         text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["0", "1"]  # not for the SPEC law (law=None); once an option is on

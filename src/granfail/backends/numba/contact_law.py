@@ -12,9 +12,24 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from numba import njit, types
+from numba.core.extending import overload
 
 from .branchless import pick
+
+
+def law_options(law):
+    """``(cap_total, limit_fn)`` of a kernel's ``law`` argument: ``None`` for the SPEC law (both
+    false, known when the kernel compiles) or the pair of booleans. Passing ``None`` rather than
+    ``(False, False)`` gives the kernels another type, for which the options' loops are not
+    compiled at all (see :func:`.pair_lanes.options_loop`)."""
+
+
+@overload(law_options, inline="always")
+def _law_options(law):
+    if isinstance(law, types.NoneType):
+        return lambda law: (False, False)
+    return lambda law: (law[0], law[1])
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})

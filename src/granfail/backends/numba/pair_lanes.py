@@ -9,11 +9,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.core.extending import overload
 
 from .branchless import pick
 from .codes import ERR_COINCIDENT, ERR_OVERLAP
-from .contact_law import contact_force
+from .contact_law import contact_force, law_options
 from .stores import (BATCH, L_ADDS, L_CRI, L_CRJ, L_DX, L_DY, L_DZ, L_FNX, L_FNY, L_FNZ, L_FTX, L_FTY, L_FTZ,
                      L_GX, L_GY, L_GZ, L_RATIO, L_SLIDE, L_TX, L_TY, L_TZ, L_VRX, L_VRY, L_VRZ, L_WIX, L_WIY,
                      L_WIZ, L_WJX, L_WJY, L_WJZ, P_C0, P_C1, P_C2, P_C3, P_DELTA, P_INV_RMIN, P_MEFF, P_MU,
@@ -110,27 +111,42 @@ def gather_lane(buf, k, i, j, x, v, w):
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def lane_forces(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn):
+def lane_forces(blk, buf, k0, k1, friction, shear_update, dt, law):
     """Contact forces of lanes ``k0:k1`` (see :func:`_lane_forces_loop`), with the
     SPEC law compiled in as constants where no contact-law option is on: a run-time test of an
     option inside the loop stops it from vectorising (measured 15-20 % slower), and the options'
-    loop is a call of its own, compiled once, not inlined into every caller. The lane bounds are
-    made unsigned here, whatever the caller passes, so that the options' loop has one signature
-    (a signed and an unsigned caller compiled it twice, and the step took ~10 s longer to JIT)."""
+    loop is a call of its own, compiled once, not inlined into every caller, and not compiled
+    at all for ``law=None`` (see :func:`.contact_law.law_options`). The lane bounds are made
+    unsigned here, whatever the caller passes, so that the options' loop has one signature (a
+    signed and an unsigned caller compiled it twice, and the step took ~10 s longer to JIT)."""
     k0 = np.uint64(k0)
     k1 = np.uint64(k1)
+    cap_total, limit_fn = law_options(law)
     if cap_total or limit_fn:
-        lane_forces_with_options(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)
+        options_loop(law, blk, buf, k0, k1, friction, shear_update, dt)
     else:
         _lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, False, False)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def lane_forces_called(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn):
+def lane_forces_called(blk, buf, k0, k1, friction, shear_update, dt, law):
     """:func:`lane_forces` as a call of its own, compiled once, for the few lanes where a call
     costs nothing that shows (the crossing pairs, 3 % of a column's pairs with two threads):
     inlined there too, the lane loop was a second copy in the step, seconds of cold JIT."""
-    lane_forces(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)
+    lane_forces(blk, buf, k0, k1, friction, shear_update, dt, law)
+
+
+def options_loop(law, blk, buf, k0, k1, friction, shear_update, dt):
+    """:func:`lane_forces_with_options` for a ``law`` with options; nothing for ``law=None``
+    (never called then), so that runs of the SPEC law do not compile the options' loop."""
+
+
+@overload(options_loop)
+def _options_loop(law, blk, buf, k0, k1, friction, shear_update, dt):
+    if isinstance(law, types.NoneType):
+        return lambda law, blk, buf, k0, k1, friction, shear_update, dt: None
+    return lambda law, blk, buf, k0, k1, friction, shear_update, dt: lane_forces_with_options(
+        blk, buf, k0, k1, friction, shear_update, dt, law[0], law[1])
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})

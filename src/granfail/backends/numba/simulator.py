@@ -78,7 +78,10 @@ class NumbaSimulator(Simulator):
                 self._defined[p, q] = True
         # Friction history only where some pair has friction (the scene says what it needs).
         self._friction = bool(np.any(self._mu > 0.0))
-        self._model_flags = (self.options.tangential_cap == "total", self.options.limit_damping)
+        # the contact law as the kernels take it: None for SPEC's (then the options' loops are
+        # not even compiled), else the options (tangential cap on the total force, limit_damping)
+        self._law = None if self.options.spec_contact_law else (self.options.tangential_cap == "total",
+                                                                 self.options.limit_damping)
         self._density = np.array([scene.materials[m].density for m in self._material_names])
 
     def _setup_walls(self) -> None:
@@ -233,7 +236,7 @@ class NumbaSimulator(Simulator):
                          self.time, self.options.dt,
                          self.pi, self.pj, self.pstore, self.pfn, self.pft, self.pslide, self.pg, *self._chunks,
                          self.wstore, self.wall_off, self.wall_list, self.wall_body, self.wfn, self.wft, self.wslide,
-                         self._friction, shear_update, *self._model_flags, self.options.max_overlap_fraction, True,
+                         self._friction, shear_update, self._law, self.options.max_overlap_fraction, True,
                          self.f, self.tq, self.err, self.errval,
                          False, 0.0, self.inv_mass, self.inv_inertia, self.x_ref, 0.0,
                          np.zeros(self._chunks[0].shape[0] - 1, np.int64),  # (no kick)
@@ -310,7 +313,7 @@ class NumbaSimulator(Simulator):
                 self.ext0, self.extrate, self.ext_t0, self._gravity,
                 self.pi, self.pj, self.pstore, self.pfn, self.pft, self.pslide, self.pg, *self._chunks,
                 self.wstore, self.wall_off, self.wall_list, self.wall_body, self.wfn, self.wft, self.wslide,
-                self._friction, *self._model_flags, self.options.max_overlap_fraction, self.err, self.errval,
+                self._friction, self._law, self.options.max_overlap_fraction, self.err, self.errval,
                 self._chunk_cycles)
             if governor is not None:
                 governor.record(threads, int(taken), time.perf_counter() - started)

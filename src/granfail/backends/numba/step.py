@@ -58,7 +58,7 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
                    pi, pj, pstore, pfn, pft, pslide, pg,
                    chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
                    wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
-                   friction, shear_update, cap_total, limit_fn, max_overlap, store, f, tq, err, errval,
+                   friction, shear_update, law, max_overlap, store, f, tq, err, errval,
                    kick, hdt, inv_mass, inv_inertia, x_ref, skin_half_sq, chunk_status, chunk_cycles):
     """Forces and torques on every body, and with ``kick`` the second half-kick of the step.
 
@@ -82,7 +82,8 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
 
     ``chunk_cycles[t]`` gains the cycles chunk t's thread spent on its work (its share of the
     crossing pairs and its walk; see :mod:`.cycles`), for the balance of the chunks between
-    threads.
+    threads. ``law`` is ``None`` (the SPEC law) or ``(cap_total, limit_fn)``, the contact-law
+    options (see :func:`.contact_law.law_options`).
     """
     nchunks = chunk_body.shape[0] - 1
     if cross_chunk[nchunks] > 0:  # (none with one chunk: no parallel loop started for nothing)
@@ -105,7 +106,7 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
                     blk[P_OWN * BATCH + k] = 1.0
                     gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
                     ev[k] = p
-                lane_forces_called(blk, buf, 0, n, friction, shear_update, dt, cap_total, limit_fn)
+                lane_forces_called(blk, buf, 0, n, friction, shear_update, dt, law)
                 for k in range(n):
                     p = np.uint64(ev[k])
                     dst = pstore[p >> np.uint64(LANE_SHIFT)]
@@ -137,7 +138,7 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
             for k in range(k0, k1):
                 p = base + k
                 gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
-            lane_forces(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)
+            lane_forces(blk, buf, k0, k1, friction, shear_update, dt, law)
             nadds = 0
             for k in range(k0, k1):  # the lanes that add something, without a branch
                 ev[nadds] = k
@@ -175,7 +176,7 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
                         store_lane(buf, k, p, pfn, pft, pslide)
             q = base + k1
         walls_of_chunk(b0, b1, x, v, w, wstore, wall_off, wall_list, wall_body, wfn, wft, wslide, buf,
-                        friction, shear_update, dt, cap_total, limit_fn, max_overlap, store, f, tq, err, errval)
+                        friction, shear_update, dt, law, max_overlap, store, f, tq, err, errval)
         if kick:
             status = STATUS_DONE
             for k in range(b0, b1):
@@ -217,7 +218,7 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
               pi, pj, pstore, pfn, pft, pslide, pg,
               chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
               wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
-              friction, cap_total, limit_fn, max_overlap, err, errval, chunk_cycles):
+              friction, law, max_overlap, err, errval, chunk_cycles):
     """Take up to ``nsteps`` velocity-Verlet steps.
 
     Returns ``(steps_taken, status)``: ``STATUS_DONE``, ``STATUS_REBUILD`` (the next drift would
@@ -258,7 +259,7 @@ def run_chunk(nsteps, step0, dt, skin_half_sq,
                        pi, pj, pstore, pfn, pft, pslide, pg,
                        chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
                        wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
-                       friction, nsteps > 0, cap_total, limit_fn, max_overlap, s == nsteps - 1, f, tq, err, errval,
+                       friction, nsteps > 0, law, max_overlap, s == nsteps - 1, f, tq, err, errval,
                        nsteps > 0, hdt, inv_mass, inv_inertia, x_ref, skin_half_sq, chunk_status, chunk_cycles)
         # (the bodies flagged for a rebuild keep FLAG_REBUILD in err until the next step starts them)
         status = STATUS_DONE

@@ -5,11 +5,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.core.extending import overload
 
 from .branchless import pick
 from .codes import ERR_NONE, ERR_OVERLAP, ERR_THROUGH_WALL, WALL_PLANE
-from .contact_law import contact_force
+from .contact_law import contact_force, law_options
 from .stores import (BATCH, M_ADDS, M_CR, M_DIST, M_FNX, M_FNY, M_FNZ, M_FTX, M_FTY, M_FTZ, M_GX, M_GY, M_GZ,
                      M_SLIDE, M_TX, M_TY, M_TZ, M_VX, M_VY, M_VZ, M_WX, M_WY, M_WZ, M_X, M_Y, M_Z, Q_C0, Q_C1,
                      Q_C2, Q_C3, Q_DELTA, Q_MASS, Q_MU, Q_NX, Q_NY, Q_NZ, Q_PLANE, Q_PX, Q_PY, Q_PZ, Q_R, Q_RAD,
@@ -17,15 +18,28 @@ from .stores import (BATCH, M_ADDS, M_CR, M_DIST, M_FNX, M_FNY, M_FNZ, M_FTX, M_
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def wall_lane_forces(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn):
-    """Wall lanes ``k0:k1``: the SPEC law inlined, the options' loop called, the bounds unsigned
-    (why: :func:`.pair_lanes.lane_forces`)."""
+def wall_lane_forces(blk, buf, k0, k1, friction, shear_update, dt, law):
+    """Wall lanes ``k0:k1``: the SPEC law inlined, the options' loop called (and not compiled for
+    ``law=None``), the bounds unsigned (why: :func:`.pair_lanes.lane_forces`)."""
     k0 = np.uint64(k0)
     k1 = np.uint64(k1)
+    cap_total, limit_fn = law_options(law)
     if cap_total or limit_fn:
-        wall_lane_forces_with_options(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)
+        wall_options_loop(law, blk, buf, k0, k1, friction, shear_update, dt)
     else:
         _wall_lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, False, False)
+
+
+def wall_options_loop(law, blk, buf, k0, k1, friction, shear_update, dt):
+    """:func:`wall_lane_forces_with_options` for a ``law`` with options; nothing for ``law=None``."""
+
+
+@overload(wall_options_loop)
+def _wall_options_loop(law, blk, buf, k0, k1, friction, shear_update, dt):
+    if isinstance(law, types.NoneType):
+        return lambda law, blk, buf, k0, k1, friction, shear_update, dt: None
+    return lambda law, blk, buf, k0, k1, friction, shear_update, dt: wall_lane_forces_with_options(
+        blk, buf, k0, k1, friction, shear_update, dt, law[0], law[1])
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -111,7 +125,7 @@ def _wall_lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, cap_tot
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def walls_of_chunk(b0, b1, x, v, w, wstore, wall_off, wall_list, wall_body, wfn, wft, wslide, buf,
-                    friction, shear_update, dt, cap_total, limit_fn, max_overlap, store, f, tq, err, errval):
+                    friction, shear_update, dt, law, max_overlap, store, f, tq, err, errval):
     """Add the wall contacts of bodies ``b0:b1`` (after all their pairs), body by body and each
     body's walls in wall order."""
     e = np.uint64(wall_off[b0])
@@ -130,7 +144,7 @@ def walls_of_chunk(b0, b1, x, v, w, wstore, wall_off, wall_list, wall_body, wfn,
             buf[M_WX * BATCH + k] = w[b, 0]
             buf[M_WY * BATCH + k] = w[b, 1]
             buf[M_WZ * BATCH + k] = w[b, 2]
-        wall_lane_forces(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)
+        wall_lane_forces(blk, buf, k0, k1, friction, shear_update, dt, law)
         for k in range(k0, k1):
             if buf[M_ADDS * BATCH + k] == 0.0:
                 continue
