@@ -123,11 +123,13 @@ def _wall_lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, cap_tot
         buf[M_ADDS * BATCH + k] = pick(apart, 0.0, 1.0)
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def walls_of_chunk(b0, b1, x, v, w, wstore, wall_off, wall_list, wall_body, wfn, wft, wslide, buf,
                     friction, shear_update, dt, law, max_overlap, store, f, tq, err, errval):
     """Add the wall contacts of bodies ``b0:b1`` (after all their pairs), body by body and each
-    body's walls in wall order."""
+    body's walls in wall order. A call of its own, once per chunk and step, not inlined into the
+    step: 5 s less cold JIT at the same speed (paired A/B 0.991 on one thread, 0.983 on two; the
+    pair walk, made a call the same way, was 1.2x slower and stays inlined)."""
     e = np.uint64(wall_off[b0])
     e_end = np.uint64(wall_off[b1])
     while e < e_end:
