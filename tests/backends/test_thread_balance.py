@@ -8,7 +8,7 @@ import pytest
 from granfail.backends.numba import neighbours
 from granfail.backends.numba import simulator as numba_simulator
 from granfail.backends.numba.cycles import HAS_CYCLE_COUNTER
-from granfail.backends.numba.thread_balance import MIN_SHARE_OF_EVEN, MIN_STEPS, ChunkBalancer
+from granfail.backends.numba.thread_balance import MIN_SAVING, MIN_SHARE_OF_EVEN, MIN_STEPS, ChunkBalancer
 from granfail.errors import ConfigError
 from tests.helpers import make, small_column, soft_dt
 
@@ -24,7 +24,10 @@ def _feed(b: ChunkBalancer, cycles_per_share: np.ndarray, calls: int, steps: int
 def test_a_thread_twice_as_slow_gets_a_third_of_the_pairs_within_a_few_calls():
     b = ChunkBalancer(2)
     _feed(b, np.array([1.0, 2.0]), calls=8)
-    np.testing.assert_allclose(b.shares, [2 / 3, 1 / 3], atol=0.01)
+    # balanced to within the dead band: the slower thread's time at most MIN_SAVING above balance
+    slowest = max(b.shares[0] * 1.0, b.shares[1] * 2.0)
+    assert slowest <= (2 / 3) / (1.0 - MIN_SAVING)
+    np.testing.assert_allclose(b.shares, [2 / 3, 1 / 3], atol=0.02)
     # then it stays put: balanced threads ask for no further split
     assert _feed(b, np.array([1.0, 2.0]), calls=5) == 0
 
@@ -33,10 +36,11 @@ def test_equal_threads_keep_the_even_split_and_a_change_of_speed_is_followed():
     b = ChunkBalancer(3)
     assert _feed(b, np.ones(3), calls=5) == 0
     np.testing.assert_allclose(b.shares, 1 / 3)
+    assert _feed(b, np.array([1.0, 1.0, 1.02]), calls=5) == 0  # within the dead band: noise
     _feed(b, np.array([1.0, 1.0, 1.5]), calls=10)
-    np.testing.assert_allclose(b.shares, np.array([1.5, 1.5, 1.0]) / 4.0, atol=0.01)
+    np.testing.assert_allclose(b.shares, np.array([1.5, 1.5, 1.0]) / 4.0, atol=0.02)
     _feed(b, np.ones(3), calls=10)  # the slow core is fast again
-    np.testing.assert_allclose(b.shares, 1 / 3, atol=0.01)
+    np.testing.assert_allclose(b.shares, 1 / 3, atol=0.02)
 
 
 def test_short_calls_calls_without_a_cycle_counter_and_a_hopeless_thread_are_handled():

@@ -25,6 +25,10 @@ MIN_STEPS = 50
 GAIN = 0.5
 #: Changes of every share smaller than this are not made (re-splitting costs a pass over the pairs).
 MIN_CHANGE = 0.005
+#: The split is left alone while the balanced split would save less than this fraction of the
+#: slowest thread's time: near balance the measured difference is mostly noise (blocks of the
+#: same work differ by 5-10 % here), and following it cost more than it gained.
+MIN_SAVING = 0.03
 #: No thread's share falls below this fraction of an even share (a thread that slow is better
 #: replaced by one thread: the governor's job, see :mod:`.thread_governor`).
 MIN_SHARE_OF_EVEN = 0.4
@@ -58,6 +62,8 @@ class ChunkBalancer:
         if steps < MIN_STEPS or busy.shape != self.shares.shape or not np.all(busy > 0.0):
             return False  # too short to time, or no cycle counter on this processor
         speed = self.shares / busy
+        if 1.0 - (1.0 / speed.sum()) / busy.max() < MIN_SAVING:
+            return False  # (1 / sum of speeds: every thread's time on the balanced split)
         target = speed / speed.sum()
         new = self.shares + GAIN * (_floored(target, MIN_SHARE_OF_EVEN / self.nchunks) - self.shares)
         if np.max(np.abs(new - self.shares)) < MIN_CHANGE:
