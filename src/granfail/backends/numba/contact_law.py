@@ -32,6 +32,22 @@ def _law_options(law):
     return lambda law: (law[0], law[1])
 
 
+def route_options(stub, loop):
+    """Make ``stub(law, blk, buf, k0, k1, friction, shear_update, dt)`` call the options' lane
+    loop ``loop(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)`` for a
+    ``law`` with options, and compile to nothing for ``law=None`` (the SPEC law never calls it):
+    so that runs of the SPEC law do not compile the options' loops."""
+
+    @overload(stub)
+    def _route(law, blk, buf, k0, k1, friction, shear_update, dt):
+        if isinstance(law, types.NoneType):
+            return lambda law, blk, buf, k0, k1, friction, shear_update, dt: None
+        return lambda law, blk, buf, k0, k1, friction, shear_update, dt: loop(
+            blk, buf, k0, k1, friction, shear_update, dt, law[0], law[1])
+
+    return stub
+
+
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def contact_force(enx, eny, enz, delta, vrx, vry, vrz, wsx, wsy, wsz, reff, meff, c0, c1, c2, c3, mu,
              friction, shear_update, dt, xi0, xi1, xi2, cap_total, limit_fn):

@@ -9,12 +9,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, types
-from numba.core.extending import overload
+from numba import njit
 
 from .branchless import pick
 from .codes import ERR_COINCIDENT, ERR_OVERLAP
-from .contact_law import contact_force, law_options
+from .contact_law import contact_force, law_options, route_options
 from .stores import (BATCH, L_ADDS, L_CRI, L_CRJ, L_DX, L_DY, L_DZ, L_FNX, L_FNY, L_FNZ, L_FTX, L_FTY, L_FTZ,
                      L_GX, L_GY, L_GZ, L_RATIO, L_SLIDE, L_TX, L_TY, L_TZ, L_VRX, L_VRY, L_VRZ, L_WIX, L_WIY,
                      L_WIZ, L_WJX, L_WJY, L_WJZ, P_C0, P_C1, P_C2, P_C3, P_DELTA, P_INV_RMIN, P_MEFF, P_MU,
@@ -138,21 +137,16 @@ def lane_forces_called(blk, buf, k0, k1, friction, shear_update, dt, law):
 
 def options_loop(law, blk, buf, k0, k1, friction, shear_update, dt):
     """:func:`lane_forces_with_options` for a ``law`` with options; nothing for ``law=None``
-    (never called then), so that runs of the SPEC law do not compile the options' loop."""
-
-
-@overload(options_loop)
-def _options_loop(law, blk, buf, k0, k1, friction, shear_update, dt):
-    if isinstance(law, types.NoneType):
-        return lambda law, blk, buf, k0, k1, friction, shear_update, dt: None
-    return lambda law, blk, buf, k0, k1, friction, shear_update, dt: lane_forces_with_options(
-        blk, buf, k0, k1, friction, shear_update, dt, law[0], law[1])
+    (see :func:`.contact_law.route_options`)."""
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def lane_forces_with_options(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn):
     """:func:`_lane_forces_loop` with the options as run-time values (not inlined)."""
     _lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)
+
+
+route_options(options_loop, lane_forces_with_options)
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})

@@ -5,12 +5,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, types
-from numba.core.extending import overload
+from numba import njit
 
 from .branchless import pick
 from .codes import ERR_NONE, ERR_OVERLAP, ERR_THROUGH_WALL, WALL_PLANE
-from .contact_law import contact_force, law_options
+from .contact_law import contact_force, law_options, route_options
 from .stores import (BATCH, M_ADDS, M_CR, M_DIST, M_FNX, M_FNY, M_FNZ, M_FTX, M_FTY, M_FTZ, M_GX, M_GY, M_GZ,
                      M_SLIDE, M_TX, M_TY, M_TZ, M_VX, M_VY, M_VZ, M_WX, M_WY, M_WZ, M_X, M_Y, M_Z, Q_C0, Q_C1,
                      Q_C2, Q_C3, Q_DELTA, Q_MASS, Q_MU, Q_NX, Q_NY, Q_NZ, Q_PLANE, Q_PX, Q_PY, Q_PZ, Q_R, Q_RAD,
@@ -31,21 +30,17 @@ def wall_lane_forces(blk, buf, k0, k1, friction, shear_update, dt, law):
 
 
 def wall_options_loop(law, blk, buf, k0, k1, friction, shear_update, dt):
-    """:func:`wall_lane_forces_with_options` for a ``law`` with options; nothing for ``law=None``."""
-
-
-@overload(wall_options_loop)
-def _wall_options_loop(law, blk, buf, k0, k1, friction, shear_update, dt):
-    if isinstance(law, types.NoneType):
-        return lambda law, blk, buf, k0, k1, friction, shear_update, dt: None
-    return lambda law, blk, buf, k0, k1, friction, shear_update, dt: wall_lane_forces_with_options(
-        blk, buf, k0, k1, friction, shear_update, dt, law[0], law[1])
+    """:func:`wall_lane_forces_with_options` for a ``law`` with options; nothing for ``law=None``
+    (see :func:`.contact_law.route_options`)."""
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def wall_lane_forces_with_options(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn):
     """:func:`_wall_lane_forces_loop` with the options as run-time values (not inlined)."""
     _wall_lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)
+
+
+route_options(wall_options_loop, wall_lane_forces_with_options)
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
