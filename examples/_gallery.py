@@ -22,7 +22,7 @@ from granfail.protocol import PHASES  # noqa: E402
 from granfail.runfile import RunFile  # noqa: E402
 
 __all__ = ["BIRTH_RANGE_COLOURS", "QUICK", "ensure_run", "mark_failure", "parser", "ph_table", "plt",
-           "pull_until_escape", "run_config", "save", "study_folder", "study_grid", "study_run"]
+           "pull_until_escape", "run_config", "save", "study_folder", "study_grid", "study_run", "sweep_progress"]
 
 #: One colour per birth range, kept across figures (SPEC section 6: strong > 2.5, medium 1-2.5,
 #: weak < 1, in units of the mean normal force).
@@ -93,6 +93,25 @@ def study_run(args: argparse.Namespace, point: dict) -> RunFile:
         raise ValueError(f"{point} is not a point of the study grid {grid}")
     folder = study_folder(args) / study.point_name(point)
     return _finished_run(folder, run_config(args.quick, **point), args.backend)
+
+
+def sweep_progress(what: str, n_points: int):
+    """A callback for ``granfail.study.sweep``'s ``on_result``: one line per finished point (a
+    study runs for hours; points already made are reported at once)."""
+    import time
+
+    started = time.perf_counter()
+    done = []
+
+    def report(row: dict) -> None:
+        done.append(row)
+        escape = row.get("F_pf_escape")
+        wall = row.get("wall_s")
+        print(f"{what} [{len(done)}/{n_points}] {row['name']}: F_pf at escape "
+              f"{'-' if escape is None else f'{float(escape):.1f} F_0'}, run {'-' if wall is None else f'{float(wall):.0f} s'}"
+              f" ({time.perf_counter() - started:.0f} s since start)", flush=True)
+
+    return report
 
 
 def _finished_run(folder: Path, cfg: dict, backend: str) -> RunFile:

@@ -19,7 +19,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np  # noqa: E402
 
-from _gallery import parser, plt, run_config, save, study_folder, study_grid  # noqa: E402
+from _gallery import parser, plt, run_config, save, study_folder, study_grid, sweep_progress  # noqa: E402
 from granfail import study  # noqa: E402
 
 
@@ -34,17 +34,19 @@ def main(argv=None):
 
     # %%
     # The grid: one run per point, made (or resumed) by granfail.study.sweep, reused next time.
-    rows = study.sweep(base, grid, folder, backend=args.backend, plot=False, max_workers=2)
+    rows = study.sweep(base, grid, folder, backend=args.backend, plot=False, max_workers=2,
+                       on_result=sweep_progress("grid", len(study.grid_points(grid))))
     extra = []
     if not args.quick:
         extra_grid = {"scene.bead_diameter": [0.003], "scene.column_diameter": [1.49], "seed": seeds}
         extra += [dict(r, variant="3 mm beads") for r in study.sweep(base, extra_grid, folder, backend=args.backend,
-                                                                  plot=False, max_workers=2, tag="3mm")]
+                                                                  plot=False, max_workers=2, tag="3mm",
+                                                                  on_result=sweep_progress("3 mm beads", len(seeds)))]
         for key, low in (("scene.mu_intruder_bead", 0.40), ("scene.mu_bead_bead", 0.35), ("scene.mu_bead_side", 0.25)):
             g = {key: [low], "seed": seeds}
             extra += [dict(r, variant=f"{key.split('.')[1]} = {low}")
                       for r in study.sweep(base, g, folder, backend=args.backend, plot=False, max_workers=2,
-                                           tag=key.split(".")[1])]
+                                           tag=key.split(".")[1], on_result=sweep_progress(key, len(seeds)))]
 
     # %%
     colours = {1.49: "C0", 1.75: "C1"}
