@@ -467,13 +467,22 @@ class PulloutRun:
             self._apply_pull_force()
 
     def _pull_block(self) -> None:
-        plan, st = self.plan, self.state
-        self.sim.step(plan.pull_sample_block)
+        """One sample block of the pull: step, then each job of a sample in turn."""
+        self.sim.step(self.plan.pull_sample_block)
         snap = self.sim.snapshot(contacts=True)
         fp = self.pull_force(snap.time)
-        ii = snap.index_of("intruder")
-        z = float(snap.positions[ii, 2])
-        ev = st["events"]
+        z = float(snap.positions[snap.index_of("intruder"), 2])
+        self._pull_events(snap, fp, z)
+        self._record(snap, fp)
+        self._pull_snapshot(snap, fp)
+        self._pull_maps(snap, fp)
+        self._pull_progress(fp, z)
+        self._pull_end(snap, fp, z)
+
+    def _pull_events(self, snap: Snapshot, fp: float, z: float) -> None:
+        """Failure events (first motion, escape) from the detector; on escape with
+        ``pull.after_escape = "hold"`` the ramp stops."""
+        ev = self.state["events"]
         for name in self.detector.update(snap.time, fp, z):
             ev[name] = getattr(self.detector, name) | {"step": snap.step}
             if name == "escape" and self._pc("after_escape") == "hold":
@@ -484,32 +493,47 @@ class PulloutRun:
                 self.sim.set_external_force(ExternalForce(
                     body="intruder", constant=(0.0, 0.0, self.plan.intruder_mass * self.plan.g + fp),
                     rate=(0.0, 0.0, 0.0), start_time=snap.time))
-        self._record(snap, fp)
-        f0 = ev["F0_N"]
-        every = self._oc("snapshot_every_force") * f0
+
+    def _pull_snapshot(self, snap: Snapshot, fp: float) -> None:
+        """Keep the snapshot when the pull force passed the next multiple of
+        ``output.snapshot_every_force`` F_0 (else when a step-interval snapshot is due)."""
+        st = self.state
+        every = self._oc("snapshot_every_force") * st["events"]["F0_N"]
         if every > 0 and fp >= st["next_snapshot_force"]:
             self._snaps.append((snap, {"phase": "pull", "F_p": fp}))
             self._snapshot_since_ckpt = True
             st["next_snapshot_force"] = (math.floor(fp / every) + 1) * every
         else:
             self._maybe_step_snapshot(snap)
+
+    def _pull_maps(self, snap: Snapshot, fp: float) -> None:
+        """The (r, z) force maps at the pull forces of ``output.map_forces`` (in F_0) passed."""
+        st, g = self.state, self.plan.geometry
+        ev = st["events"]
         forces = self._oc("map_forces")
-        while st["next_map"] < len(forces) and fp >= forces[st["next_map"]] * f0:
-            g = plan.geometry
+        while st["next_map"] < len(forces) and fp >= forces[st["next_map"]] * ev["F0_N"]:
             edges = default_edges(g.column_radius, max(ev["packing"]["bed_height"], g.fill_height),
                                   g.intruder_diameter, self._oc("map_cell"))
             maps = force_maps(snap, *edges, g.intruder_diameter).as_dict()
             self._maps.append((maps, {"F_p": fp, "F_p_target_F0": float(forces[st["next_map"]]),
                                       "time": snap.time, "step": snap.step}))
             st["next_map"] += 1
+
+    def _pull_progress(self, fp: float, z: float) -> None:
+        """The progress bar: the pull force in F_0 until escape, then the rise in D_i."""
+        plan = self.plan
         rise_di = (z - self.detector.z0) / plan.geometry.intruder_diameter
         if self._bar is not None and self._bar.phase == "pull" and self.detector.escape is not None:
             self._close_bar()
             self._open_bar("pull")
         if self.detector.escape is None:
-            self._bar_update(fp / f0, plan.pull_sample_block, rise_Di=rise_di)
+            self._bar_update(fp / self.state["events"]["F0_N"], plan.pull_sample_block, rise_Di=rise_di)
         else:
             self._bar_update(rise_di, plan.pull_sample_block)
+
+    def _pull_end(self, snap: Snapshot, fp: float, z: float) -> None:
+        """End the pull when the intruder is out, stuck after escape, or the force cap is reached."""
+        plan, ev = self.plan, self.state["events"]
         bottom = z - 0.5 * plan.geometry.intruder_diameter
         out = bottom > ev["packing"]["bed_height"] + self._pc("out_height") * plan.geometry.intruder_diameter
         out_rise = self._pc("out_rise") * plan.geometry.intruder_diameter
@@ -517,7 +541,7 @@ class PulloutRun:
         out = out or (out_rise > 0 and self.detector.escape is not None and z - self.detector.z0 >= out_rise)
         hold = ev.get("hold")
         stuck = hold is not None and snap.time - hold["time"] >= self._pc("max_hold_time") * plan.time_unit
-        if out or stuck or fp >= self._pc("max_force") * f0:
+        if out or stuck or fp >= self._pc("max_force") * ev["F0_N"]:
             ev["end"] = {"time": snap.time, "step": snap.step, "F_p": fp, "z": z,
                          "status": "escaped" if (out and self.detector.escape) else
                          ("out_without_escape_signal" if out else
