@@ -155,11 +155,12 @@ def partition(pi, pj, n, nchunks, shares=None):
         cut = np.concatenate(([0.0], np.cumsum(shares)))
     bounds = np.searchsorted(first, cut * npairs)
     bounds[0], bounds[-1] = 0, n
-    return split_at(pi, pj, n, np.maximum.accumulate(np.minimum(bounds, n)))
+    return split_at(pi, pj, n, np.maximum.accumulate(np.minimum(bounds, n)), first)
 
 
-def split_at(pi, pj, n, chunk_body):
-    """The chunks whose bodies start at ``chunk_body`` (``chunk_body[0] = 0``, last ``n``).
+def split_at(pi, pj, n, chunk_body, first=None):
+    """The chunks whose bodies start at ``chunk_body`` (``chunk_body[0] = 0``, last ``n``);
+    ``first[k]``, the first pair whose first body is >= k, is computed when not given.
 
     Returns ``(chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes,
     cross_blocks, events)``: chunk t owns bodies ``chunk_body[t]:chunk_body[t+1]`` and pairs
@@ -172,7 +173,8 @@ def split_at(pi, pj, n, chunk_body):
     """
     chunk_body = np.asarray(chunk_body, np.int64)
     nchunks = chunk_body.shape[0] - 1
-    first = np.searchsorted(pi, np.arange(n + 1))
+    if first is None:
+        first = np.searchsorted(pi, np.arange(n + 1))
     chunk_pair = first[chunk_body].astype(np.int64)
     owner = np.searchsorted(chunk_body, np.arange(n), side="right") - 1
     cross = np.flatnonzero(owner[pi] != owner[pj]).astype(np.int64)

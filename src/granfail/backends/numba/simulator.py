@@ -210,12 +210,14 @@ class NumbaSimulator(Simulator):
             self._chunk_balancer = ChunkBalancer(nchunks)
         return self._chunk_balancer
 
-    def _rebalance(self, threads: int, steps: int) -> None:
-        """Feed the cycles of the last call to the balancer; split again if it moved the shares.
-        Calls run on fewer threads than chunks (a fallback to one thread) are not used."""
+    def _rebalance(self, threads: int, steps: int, rebuilding: bool) -> None:
+        """Feed the cycles of the last call to the balancer; split again if it moved the shares
+        (not when a rebuild follows, which splits with the new shares anyway). Calls run on
+        fewer threads than chunks (a fallback to one thread) are not used."""
         nchunks = self._chunks[0].shape[0] - 1
         balancer = self._balancer(nchunks)
-        if balancer is not None and threads >= nchunks and balancer.record(self._chunk_cycles, steps):
+        moved = balancer is not None and threads >= nchunks and balancer.record(self._chunk_cycles, steps)
+        if moved and not rebuilding:
             self._split_between_threads(nchunks)
         self._chunk_cycles[:] = 0
 
@@ -318,7 +320,7 @@ class NumbaSimulator(Simulator):
             if governor is not None:
                 governor.record(threads, int(taken), time.perf_counter() - started)
             self._pull_history()
-            self._rebalance(threads, int(taken))
+            self._rebalance(threads, int(taken), rebuilding=status == codes.STATUS_REBUILD)
             self._step += int(taken)
             remaining -= int(taken)
             if status == codes.STATUS_REBUILD:
