@@ -38,15 +38,22 @@ def main(argv=None):
                        on_result=sweep_progress("grid", len(study.grid_points(grid))))
     extra = []
     if not args.quick:
-        extra_grid = {"scene.bead_diameter": [0.003], "scene.column_diameter": [1.49], "seed": seeds}
-        extra += [dict(r, variant="3 mm beads") for r in study.sweep(base, extra_grid, folder, backend=args.backend,
-                                                                  plot=False, max_workers=2, tag="3mm",
-                                                                  on_result=sweep_progress("3 mm beads", len(seeds)))]
+        # Cheapest first: each friction coefficient lowered alone (Table 1 otherwise), then the
+        # 3 mm beads (about 4.6x the beads of the 5 mm column, the longest runs of the study).
         for key, low in (("scene.mu_intruder_bead", 0.40), ("scene.mu_bead_bead", 0.35), ("scene.mu_bead_side", 0.25)):
             g = {key: [low], "seed": seeds}
             extra += [dict(r, variant=f"{key.split('.')[1]} = {low}")
                       for r in study.sweep(base, g, folder, backend=args.backend, plot=False, max_workers=2,
                                            tag=key.split(".")[1], on_result=sweep_progress(key, len(seeds)))]
+        extra_grid = {"scene.bead_diameter": [0.003], "scene.column_diameter": [1.49], "seed": seeds}
+        extra += [dict(r, variant="3 mm beads") for r in study.sweep(base, extra_grid, folder, backend=args.backend,
+                                                                  plot=False, max_workers=2, tag="3mm",
+                                                                  on_result=sweep_progress("3 mm beads", len(seeds)))]
+        # The reference case itself (Table 1 friction, 5 mm beads), from the grid, to compare with.
+        ref = base["scene"]
+        extra += [dict(r, variant="reference (Table 1)") for r in rows
+                  if r["scene.column_diameter"] == ref["column_diameter"]
+                  and r["scene.fill_height"] == ref["fill_height"] and r["scene.friction"] == "table1"]
 
     # %%
     colours = {1.49: "C0", 1.75: "C1"}
@@ -81,14 +88,14 @@ def main(argv=None):
     ax.legend(fontsize=7, loc="lower right")
     if extra:
         ax2 = axes[0, 1]
-        names = sorted({r["variant"] for r in extra})
+        names = ["reference (Table 1)"] + sorted({r["variant"] for r in extra} - {"reference (Table 1)"})
         for k, name in enumerate(names):
             v = [float(r["F_pf_escape"]) for r in extra if r["variant"] == name and r["F_pf_escape"] is not None]
             if v:
                 ax2.errorbar([k], [np.mean(v)], yerr=[[np.mean(v) - min(v)], [max(v) - np.mean(v)]], fmt="o", capsize=3)
         ax2.set_xticks(range(len(names)), names, rotation=20, fontsize=8)
         ax2.set_ylabel("F_pf at escape / F_0")
-        ax2.set_title("D_c = 1.49 D_i, H = 4.18 D_i", fontsize=9)
+        ax2.set_title(f"D_c = {base['scene']['column_diameter']} D_i, H = {base['scene']['fill_height']} D_i", fontsize=9)
     fig.suptitle(f"mean over {len(seeds)} fills per point, bars: min-max", fontsize=9)
     return save(fig, args, "failure_force_vs_height")
 

@@ -16,6 +16,7 @@ from ...scene import Bodies, CylinderWall, ExternalForce, PlaneWall, Scene
 from ...simulator import Simulator, SimulatorOptions, body_indices
 from ...snapshot import ContactSet, Snapshot
 from . import codes, neighbours, step, stores, wall_lanes
+from .skin_tuner import SkinTuner
 from .thread_balance import ChunkBalancer
 from .thread_governor import ThreadGovernor
 
@@ -140,8 +141,10 @@ class NumbaSimulator(Simulator):
         self.err = np.zeros(n, np.int64)
         self.errval = np.zeros(n)
         small = self.rad[~self._large_mask()] if n else self.rad
+        # no skin given: tuned at run time (see skin_tuner), starting from 0.2 x the smallest radius
+        self._skin_tuner = SkinTuner(float(small.min())) if self.options.skin is None and n else None
         self._skin = self.options.skin if self.options.skin is not None else (
-            0.2 * float(small.min()) if n else 0.0)
+            self._skin_tuner.start_skin if n else 0.0)
 
     def _large_mask(self) -> np.ndarray:
         # Bodies more than twice the smallest radius are kept out of the cell grid.
@@ -157,6 +160,7 @@ class NumbaSimulator(Simulator):
             raise NumericalBlowUpError(f"numerical blow-up at step {self._step}: body {k} has a non-finite "
                                        f"position {tuple(self.x[k])}", step=self._step, body=k,
                                        quantity="position", value=float(np.sum(self.x[k])))
+        started = time.perf_counter()
         new_i, new_j = neighbours.build_pairs(self.x, self.rad, self._large_mask(), float(self._skin))
         # History and the last per-contact results move with their pair: a touching pair is always
         # in the new list, so a snapshot taken right after a rebuild still shows every contact.
@@ -174,6 +178,12 @@ class NumbaSimulator(Simulator):
         self.x_ref = self.x.copy()
         self._derive_neighbour_data()
         self.rebuilds = getattr(self, "rebuilds", 0) + 1
+        if self._skin_tuner is not None:
+            # (the first rebuild of this object may include compiling the neighbour kernels)
+            self._skin_tuner.record_rebuild(time.perf_counter() - started, self.pi.shape[0],
+                                            int(np.count_nonzero(self.pdelta > 0.0)),
+                                            timed=getattr(self, "_rebuilt_once", False))
+            self._rebuilt_once = True
 
     def _derive_neighbour_data(self) -> None:
         """What follows from the pair list, the bodies at the last build and the thread count, so
@@ -298,8 +308,8 @@ class NumbaSimulator(Simulator):
             return
         self._set_threads()
         remaining = int(n)
-        half_sq = (0.5 * self._skin) ** 2
         just_rebuilt = False
+        tuner = self._skin_tuner
         governor = self._governor()
         while remaining > 0:
             chunk = min(remaining, self.options.chunk_steps)
@@ -310,28 +320,40 @@ class NumbaSimulator(Simulator):
             before = self.save_state()
             started = time.perf_counter()
             taken, status = step.run_chunk(
-                chunk, self._step, self.options.dt, half_sq,
+                chunk, self._step, self.options.dt, (0.5 * self._skin) ** 2,
                 self.x, self.v, self.w, self.f, self.tq, self.x_ref, self.mass, self.inv_mass, self.inv_inertia,
                 self.ext0, self.extrate, self.ext_t0, self._gravity,
                 self.pi, self.pj, self.pstore, self.pfn, self.pft, self.pslide, self.pg, *self._chunks,
                 self.wstore, self.wall_off, self.wall_list, self.wall_body, self.wfn, self.wft, self.wslide,
                 self._friction, self._law, self.options.max_overlap_fraction, self.err, self.errval,
                 self._chunk_cycles)
+            wall = time.perf_counter() - started
             if governor is not None:
-                governor.record(threads, int(taken), time.perf_counter() - started)
+                governor.record(threads, int(taken), wall)
+            if tuner is not None:
+                tuner.record_steps(int(taken), wall)
             self._pull_history()
             self._rebalance(threads, int(taken), rebuilding=status == codes.STATUS_REBUILD)
             self._step += int(taken)
             remaining -= int(taken)
             if status == codes.STATUS_REBUILD:
                 if taken == 0 and just_rebuilt:
-                    self._raise_too_fast(before)
+                    wider = None if tuner is None else tuner.widen(self._skin)
+                    if wider is None:
+                        self._raise_too_fast(before)
+                    self._skin = wider
+                elif tuner is not None:
+                    self._skin = tuner.optimum(self._skin)
                 self._rebuild()
                 just_rebuilt = True
             elif status == codes.STATUS_ERROR:
                 self._raise_if_error(before)
             else:
-                just_rebuilt = False
+                narrower = None if tuner is None else tuner.shrink_now(self._skin)
+                if narrower is not None:
+                    self._skin = narrower
+                    self._rebuild()
+                just_rebuilt = narrower is not None
 
     def _raise_too_fast(self, state: dict[str, Any]) -> None:
         """A body would move more than half the skin in one step right after a rebuild: the
