@@ -37,7 +37,8 @@ from machine import cpu_model  # noqa: E402
 from granfail import Simulator  # noqa: E402
 from granfail.protocol.driver import scene_from_checkpoint  # noqa: E402
 from granfail.protocol.plan import make_plan  # noqa: E402
-from granfail.runfile import RunFile  # noqa: E402
+from granfail import checkpoints  # noqa: E402
+from granfail.runfile import RunFile, read_file  # noqa: E402
 from granfail import config as _config  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results"
@@ -58,7 +59,7 @@ def run_cases(path: Path):
     cfg = _config.validate(rf.config)
     plan = make_plan(cfg, "numba")
     for name in ("pull_start", "checkpoint"):
-        ckpt = rf.read_checkpoint(name)
+        ckpt = read_file(path, lambda f, name=name: checkpoints.read(f, name))
         scene = scene_from_checkpoint(ckpt)
         opts = plan.options_for("pull")
         radius = float(np.min(scene.bodies.radii))

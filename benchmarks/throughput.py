@@ -11,6 +11,10 @@ Usage::
     python benchmarks/throughput.py            # both columns
     python benchmarks/throughput.py --quick    # only the 2,500-bead column (under 3 minutes)
 
+The Numba backend tunes its neighbour skin at run time (docs/engine.md); LIGGGHTS is timed at
+its default skin (0.2 x the bead radius) and at 0.05 x, where the Numba skin ends on this column
+and where LIGGGHTS is faster too, and the ratio is given against both (records carry ``skin``).
+
 Each configuration is timed in ``--rounds`` blocks, the configurations taking turns, and its
 best block is reported (the machine is shared: interleaving spreads the load over all of them,
 the best block is the least disturbed one; the mean is recorded too).
@@ -84,40 +88,52 @@ def time_configs(scene, steps: int, warmup: int, rounds: int, have_liggghts: boo
     (same settled scene, same warm-up) because idle MPI ranks busy-wait and would steal a core
     from the others.
     """
-    configs = [("numba", 1), ("numba", 2)] + ([("liggghts", 1), ("liggghts", 2)] if have_liggghts else [])
-    blocks: dict[tuple[str, int], list[float]] = {c: [] for c in configs}
-    info: dict[tuple[str, int], dict] = {}
+    # LIGGGHTS at its default skin (0.2 R, what the backend gives it) and at 0.05 R, the skin the
+    # Numba backend tunes itself to on this column (LIGGGHTS gains from it too; a fair ratio
+    # takes each engine at its best)
+    small = 0.05 * float(np.min(scene.bodies.radii))
+    configs = [("numba", 1, None), ("numba", 2, None)] + (
+        [("liggghts", 1, None), ("liggghts", 2, None), ("liggghts", 1, small), ("liggghts", 2, small)]
+        if have_liggghts else [])
+    blocks: dict[tuple, list[float]] = {c: [] for c in configs}
+    info: dict[tuple, dict] = {}
     alive = {}
     try:
         for _ in range(rounds):
-            for backend, threads in configs:
-                sim = alive.get((backend, threads))
+            for config in configs:
+                backend, threads, skin = config
+                sim = alive.get(config)
                 if sim is None:
                     # the asked count, always (the fallback to one thread is timed in busy_threads.py)
-                    sim = Simulator.create(backend, scene, dt=columns.DT_REFERENCE, threads=threads,
+                    sim = Simulator.create(backend, scene, dt=columns.DT_REFERENCE, threads=threads, skin=skin,
                                            **({"thread_fallback": False} if backend == "numba" else {}))
                     sim.step(warmup)
-                    info[(backend, threads)] = {"n_particles": int(sim.n_bodies),
-                                                "contacts": len(sim.snapshot().contacts)}
+                    info[config] = {"n_particles": int(sim.n_bodies),
+                                    "contacts": len(sim.snapshot().contacts)}
                     if backend == "numba":
-                        alive[(backend, threads)] = sim
-                blocks[(backend, threads)].append(_block(sim, steps))
+                        alive[config] = sim
+                blocks[config].append(_block(sim, steps))
                 if backend == "numba":
-                    info[(backend, threads)]["neighbour_rebuilds"] = int(sim.rebuilds)
+                    info[config]["neighbour_rebuilds"] = int(sim.rebuilds)
+                    info[config]["skin_m"] = float(sim._skin)  # (tuned: where it ended)
+                    info[config]["skin"] = "tuned"
                 else:
+                    info[config]["skin_m"] = float(sim._skin)
+                    info[config]["skin"] = "default" if skin is None else "0.05 R"
                     sim.close()
     finally:
         for sim in alive.values():
             sim.close()
     records = []
-    for backend, threads in configs:
-        walls = blocks[(backend, threads)]
-        n = info[(backend, threads)]["n_particles"]
+    for config in configs:
+        backend, threads, _ = config
+        walls = blocks[config]
+        n = info[config]["n_particles"]
         best = min(walls)
         records.append({"backend": backend, "threads": threads, "steps": steps, "wall_s": best,
                         "particle_steps_per_s": n * steps / best, "rounds": rounds, "block_walls_s": walls,
                         "mean_particle_steps_per_s": n * steps * len(walls) / sum(walls),
-                        **info[(backend, threads)]})
+                        **info[config]})
     return records
 
 
@@ -150,18 +166,22 @@ def main(argv: list[str] | None = None) -> int:
                 rec["compile_cold_cache_s"] = ct["cold_cache"]
                 rec["compile_warm_cache_s"] = ct["warm_cache"]
             records.append(rec)
-            print(f"{name:13s} {rec['backend']:8s} threads={rec['threads']}  {rec['particle_steps_per_s']:12.4g} "
+            print(f"{name:13s} {rec['backend']:8s} skin={rec['skin']:8s} threads={rec['threads']}  {rec['particle_steps_per_s']:12.4g} "
                   f"particle-steps/s  (best of {rec['rounds']} x {steps} steps: {rec['wall_s']:.2f} s; "
                   f"mean {rec['mean_particle_steps_per_s']:.4g})", flush=True)
     timed = records
-    print("\n| scene | backend | threads/ranks | particles | steps (best block) | wall s | particle-steps/s | vs LIGGGHTS |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("\n| scene | backend | skin | threads/ranks | particles | steps (best block) | wall s | particle-steps/s "
+          "| vs LIGGGHTS (default skin) | vs LIGGGHTS (its faster skin) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in timed:
-        ref = [q for q in timed if q["backend"] == "liggghts" and q["scene"] == r["scene"]
+        lig = [q for q in timed if q["backend"] == "liggghts" and q["scene"] == r["scene"]
                and q["threads"] == r["threads"]]
-        ratio = f"{r['particle_steps_per_s'] / ref[0]['particle_steps_per_s']:.2f}x" if ref else "n/a"
-        print(f"| {r['scene']} | {r['backend']} | {r['threads']} | {r['n_particles']} | {r['steps']} | "
-              f"{r['wall_s']:.2f} | {r['particle_steps_per_s']:.3g} | {ratio} |")
+        dflt = [q for q in lig if q["skin"] == "default"]
+        ratio = f"{r['particle_steps_per_s'] / dflt[0]['particle_steps_per_s']:.2f}x" if dflt else "n/a"
+        best = max((q["particle_steps_per_s"] for q in lig), default=None)
+        ratio_best = f"{r['particle_steps_per_s'] / best:.2f}x" if best else "n/a"
+        print(f"| {r['scene']} | {r['backend']} | {r['skin']} | {r['threads']} | {r['n_particles']} | {r['steps']} | "
+              f"{r['wall_s']:.2f} | {r['particle_steps_per_s']:.3g} | {ratio} | {ratio_best} |")
     RESULTS.mkdir(exist_ok=True)
     machine = {"machine": platform.machine(), "processor": platform.processor(), "cpus": os.cpu_count(),
                "python": platform.python_version(), "granfail": granfail.__version__,

@@ -67,7 +67,7 @@ SCHEMA: dict[str, dict[str, Key] | Key] = {
         "pull_dt": Key(None, _F, low=1e-9, high=1e-3, nullable=True,
                        help="time step of the pull phase (s; numba): the quasi-static pull needs no step as short "
                             "as the pour's impacts; unset = simulation.dt"),
-        "skin": Key("auto", (str, int, float), help="neighbour skin in bead diameters, or 'auto' (backend default)"),
+        "skin": Key("auto", (str, int, float), help="neighbour skin in bead diameters, or 'auto' (the backend's choice; Numba tunes it at run time)"),
         "threads": Key(0, int, low=0, high=1024, help="worker threads (0 = backend default)"),
         "chunk_steps": Key(1000, int, low=1, high=10 ** 6, help="steps per compiled chunk"),
         "stability": Key("error", str, choices=("error", "warn")),

@@ -38,7 +38,10 @@ class SimulatorOptions:
     dt : float
         Time step in s (the reference study uses 5e-7 s).
     skin : float or None
-        Verlet-list skin distance in m; ``None`` means 0.2 x the smallest body radius.
+        Verlet-list skin distance in m; ``None``: the backend's choice (Numba: tuned at run time
+        between 0.05 and 0.2 x the smallest body radius from the measured cost of rebuilds and
+        listed pairs, see docs/engine.md; LIGGGHTS: 0.2 x the smallest radius). The Numba
+        backend's results do not depend on it.
     threads : int or None
         Worker threads (Numba) or MPI ranks (LIGGGHTS); ``None`` = backend default.
     stability : {"error", "warn"}

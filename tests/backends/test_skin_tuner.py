@@ -14,9 +14,9 @@ from granfail.backends.numba.skin_tuner import SkinTuner
 from tests.helpers import R, make, small_column, soft_dt, two_spheres
 
 
-def _tuner(rebuild_s=0.005, listed=8000, touching=4000):
+def _tuner(rebuild_s=0.005, listed=8000, within_half=6000):
     t = SkinTuner(R)
-    t.record_rebuild(rebuild_s, listed, touching)
+    t.record_rebuild(rebuild_s, listed, within_half)  # shell share: PAIR_WORK_SHARE x 0.5
     return t
 
 
@@ -67,7 +67,7 @@ def test_a_long_interval_asks_for_an_early_rebuild_at_a_narrower_skin():
     assert t.shrink_now(t.min_skin) is None
     # before any rebuild was timed, one is taken to cost GUESS_REBUILD_STEPS steps
     t = SkinTuner(R)
-    t.record_rebuild(100.0, 8000, 4000, timed=False)  # (a first rebuild that compiled)
+    t.record_rebuild(100.0, 8000, 6000, timed=False)  # (a first rebuild that compiled)
     t.record_steps(int(4.1 * skin_tuner.GUESS_REBUILD_STEPS / shell), 1.0)
     assert t.shrink_now(skin) == pytest.approx(0.5 * skin)
 

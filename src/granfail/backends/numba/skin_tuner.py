@@ -16,10 +16,13 @@ at ``s* = s sqrt(rebuild share / shell share)`` from the shares measured at skin
 (between :data:`MIN_SKIN` and :data:`MAX_SKIN`):
 
 - rebuild share: the wall time of a rebuild over the wall time of the steps since the last one;
-- shell share: :data:`PAIR_WORK_SHARE` x (listed - touching) / listed pairs. The pairs listed at
-  a skin tending to zero are more than the touching ones (many near-contacts in a packing), so
-  this overestimates the shell and puts ``s*`` about 1.3x low on the settled column, which costs
-  a few per cent of the shell and rebuild time, not of the step.
+- shell share: the part of a step's time that the last bit of skin costs, ``d(cost)/ds x s``:
+  :data:`PAIR_WORK_SHARE` x the local slope of the listed pairs against the skin, times ``s``,
+  over the listed pairs; the slope is measured at each rebuild from the listed pairs whose gap
+  is below half the skin, ``2 (listed - within half) / listed``. (The touching pairs are no
+  measure of it: a packing has many near-contacts, and a flowing bed few contacts and many
+  pairs in the shell; counting the shell as ``listed - touching`` put the skin 1.3x too narrow
+  at rest and 3x too narrow for an intruder on its way out, measured on a real run.)
 """
 
 from __future__ import annotations
@@ -69,17 +72,18 @@ class SkinTuner:
         self.steps = 0  # since the last rebuild
         self.step_s = 0.0  # wall time of those steps
         self.listed = 0
-        self.touching = 0
+        self.within_half = 0
 
-    def record_rebuild(self, wall_s: float, listed: int, touching: int, timed: bool = True) -> None:
-        """A rebuild took ``wall_s`` s and listed ``listed`` pairs, ``touching`` of them in contact.
-        ``timed=False`` for one whose time says nothing (the first: it may include compiling)."""
+    def record_rebuild(self, wall_s: float, listed: int, within_half: int, timed: bool = True) -> None:
+        """A rebuild took ``wall_s`` s and listed ``listed`` pairs, ``within_half`` of them with a
+        gap below half the skin. ``timed=False`` for one whose time says nothing (the first of a
+        simulator: it may include compiling)."""
         if timed:
             self.rebuild_s = wall_s if self.rebuild_s is None else 0.5 * (self.rebuild_s + wall_s)
         self.steps = 0
         self.step_s = 0.0
         self.listed = int(listed)
-        self.touching = int(touching)
+        self.within_half = int(within_half)
 
     def record_steps(self, steps: int, wall_s: float) -> None:
         """``steps`` steps took ``wall_s`` s of wall time."""
@@ -92,7 +96,7 @@ class SkinTuner:
         rebuild_s = self.rebuild_s
         if rebuild_s is None:
             rebuild_s = GUESS_REBUILD_STEPS * self.step_s / self.steps
-        shell = PAIR_WORK_SHARE * max(self.listed - self.touching, 1) / self.listed
+        shell = PAIR_WORK_SHARE * 2.0 * max(self.listed - self.within_half, 1) / self.listed
         return rebuild_s / self.step_s, shell
 
     def optimum(self, skin: float) -> float:
