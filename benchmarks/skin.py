@@ -60,6 +60,8 @@ def run_cases(path: Path):
     plan = make_plan(cfg, "numba")
     for name in ("pull_start", "checkpoint"):
         ckpt = read_file(path, lambda f, name=name: checkpoints.read(f, name))
+        if ckpt is None:
+            raise SystemExit(f"{path}: no {name!r} checkpoint (--run needs a run that has started its pull)")
         scene = scene_from_checkpoint(ckpt)
         opts = plan.options_for("pull")
         radius = float(np.min(scene.bodies.radii))
