@@ -4,17 +4,18 @@ The Numba backend tunes its skin while it runs (``backends/numba/skin_tuner.py``
 given; results do not depend on it. This benchmark times, in interleaved blocks in one process:
 
 - ``column``: the settled 2,500-bead column of ``throughput.py``, on one thread and on two;
-- with ``--run RUN.h5`` (a finished run of the study or reference preset), the run's own pull
+- with ``--run RUN.h5`` (repeatable; a run of the study or reference preset), the run itself
   from two of its checkpoints: ``pull_start`` (the packing as the force starts to rise) and the
-  last one (at the end of the run, the intruder on its way out: the fastest motion of a run).
-  The states carry the pull's force ramp, so the blocks continue the real run.
+  last one (for a finished run the end, the intruder on its way out: the fastest motion of a
+  run; for an unfinished one wherever it stopped, e.g. the settling of a fresh fill). The states
+  carry the pull's force ramp, so the blocks continue the real run.
 
 Each case is timed with the fixed skin of before (0.2 x the bead radius) and with the tuned one,
 after ``--warmup`` steps (the tuned skin narrows from 0.2 R in its first few thousand steps).
 
 Usage::
 
-    python benchmarks/skin.py [--run RUN.h5] [--blocks 8] [--steps 1000]
+    python benchmarks/skin.py [--run RUN.h5 ...] [--blocks 8] [--steps 1000]
 
 Prints a table and writes ``benchmarks/results/skin.json`` (per case: median and best us per
 step of each setting, paired median gain, listed pairs, rebuilds, final skin, ``cpu``).
@@ -61,9 +62,12 @@ def run_cases(path: Path):
     for name in ("pull_start", "checkpoint"):
         ckpt = read_file(path, lambda f, name=name: checkpoints.read(f, name))
         if ckpt is None:
-            raise SystemExit(f"{path}: no {name!r} checkpoint (--run needs a run that has started its pull)")
+            if name == "checkpoint":
+                raise SystemExit(f"{path}: no checkpoint (--run needs a run that has written one)")
+            continue  # (a run still filling has no pull start yet)
+        phase = ckpt["protocol"]["state"]["phase"]
         scene = scene_from_checkpoint(ckpt)
-        opts = plan.options_for("pull")
+        opts = plan.options_for(phase)
         radius = float(np.min(scene.bodies.radii))
 
         def make(skin, ckpt=ckpt, scene=scene, opts=opts):
@@ -71,7 +75,12 @@ def run_cases(path: Path):
             sim = Simulator.create("numba", scene, replace(opts, skin=skin, threads=1, thread_fallback=False))
             sim.restore_state(ckpt["sim_state"])  # (with its skin, 0.2 R: where a tuned one starts)
             return sim
-        label = "pull start" if name == "pull_start" else "end of run (escaping)"
+        if name == "pull_start":
+            label = "pull start"
+        elif phase in ("pull", "done"):
+            label = "end of run (escaping)" if rf.finished else "last checkpoint, pulling"
+        else:
+            label = f"last checkpoint, {phase} phase"
         yield f"{path.parent.name[:40]}: {label}, 1 thread", radius, make
 
 
@@ -102,14 +111,15 @@ def time_case(make, radius, blocks, steps, warmup):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--run", type=Path, default=None, help="a finished run file to take real pull states from")
+    ap.add_argument("--run", type=Path, action="append", default=[],
+                    help="a run file to take real states from (its pull start and last checkpoint); repeatable")
     ap.add_argument("--blocks", type=int, default=8)
     ap.add_argument("--steps", type=int, default=1000)
     ap.add_argument("--warmup", type=int, default=3000)
     args = ap.parse_args(argv)
     cases = list(column_cases([1, 2]))
-    if args.run is not None:
-        cases += list(run_cases(args.run))
+    for path in args.run:
+        cases += list(run_cases(path))
     records = []
     for label, radius, make in cases:
         rec = {"case": label, **time_case(make, radius, args.blocks, args.steps, args.warmup), "cpu": cpu_model()}

@@ -114,3 +114,24 @@ def test_a_body_outrunning_a_narrowed_list_widens_it_back():
     # the blow-up guard is the fixed default's: faster than half of 0.2 R a step still stops
     with pytest.raises(NumericalBlowUpError, match="half the neighbour skin"):
         make("numba", two_spheres(30.0, 0.5, gap=0.01), dt=1e-5, stability="warn").step(3)
+
+
+def test_a_restored_state_keeps_a_tuned_skin_and_yields_to_a_given_one():
+    """A state saved by a tuned run goes on at its skin in a tuned simulator, and at the skin of
+    the options in one given a skin (with a list built for it: the state's was built for a
+    narrower one); both continue the run to the bit."""
+    tuned = _settled()
+    tuned.step(24000)
+    assert tuned._skin < 0.6 * tuned._skin_tuner.start_skin
+    state = tuned.save_state()
+    again = _settled()
+    again.restore_state(state)
+    assert again._skin == tuned._skin
+    wide = _settled(skin=0.2 * R)
+    wide.restore_state(state)
+    assert wide._skin == 0.2 * R and len(wide.pi) > len(tuned.pi)
+    for sim in (tuned, again, wide):
+        sim.step(3000)
+    for other in (again, wide):
+        np.testing.assert_array_equal(other.x, tuned.x)
+        np.testing.assert_array_equal(other.w, tuned.w)

@@ -451,8 +451,15 @@ class NumbaSimulator(Simulator):
         self._external = {k: ExternalForce(k, tuple(c), tuple(r), float(t0))
                           for k, (c, r, t0) in dict(state.get("external", {})).items()}
         self._derive()
-        self._skin = float(state["skin"])
-        self._derive_neighbour_data()
+        # A tuned skin goes on from the state's; a skin given in the options is used (the state's
+        # pair list was built for the state's skin, so another one needs a new list; results do
+        # not depend on the skin)
+        state_skin = float(state["skin"])
+        self._skin = state_skin if self.options.skin is None else float(self.options.skin)
+        if self._skin != state_skin:
+            self._rebuild()
+        else:
+            self._derive_neighbour_data()
 
     # ---------------------------------------------------------------------- changing bodies
     def add_bodies(self, bodies: Bodies) -> np.ndarray:
