@@ -27,3 +27,7 @@ def test_build_pairs_lists_every_pair_within_reach_in_order(seed):
     expected = _brute_force(x, rad, skin)
     assert len(expected) > 128  # the pair arrays start at 64 entries: growth is exercised
     np.testing.assert_array_equal(np.column_stack([pi, pj]), expected)
+    # the skin tuner's count of the listed pairs within half the skin
+    half = _brute_force(x, rad, 0.5 * skin)
+    assert 0 < len(half) < len(expected)
+    assert neighbours.count_within(x, rad, pi, pj, 0.5 * skin) == len(half)

@@ -180,9 +180,8 @@ class NumbaSimulator(Simulator):
         self.rebuilds = getattr(self, "rebuilds", 0) + 1
         if self._skin_tuner is not None:
             # (the first rebuild of this object may include compiling the neighbour kernels)
-            gap = np.linalg.norm(self.x[self.pi] - self.x[self.pj], axis=1) - (self.rad[self.pi] + self.rad[self.pj])
-            self._skin_tuner.record_rebuild(time.perf_counter() - started, self.pi.shape[0],
-                                            int(np.count_nonzero(gap < 0.5 * self._skin)),
+            within_half = neighbours.count_within(self.x, self.rad, self.pi, self.pj, 0.5 * self._skin)
+            self._skin_tuner.record_rebuild(time.perf_counter() - started, self.pi.shape[0], int(within_half),
                                             timed=getattr(self, "_rebuilt_once", False))
             self._rebuilt_once = True
 
