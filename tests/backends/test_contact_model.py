@@ -124,7 +124,7 @@ from granfail.backends.numba import pair_lanes, stores, wall_lanes
 
 @njit(error_model="numpy")  # (inlined lane code takes its caller's error model)
 def lanes(blk, buf, law):
-    pair_lanes.lane_forces(blk, buf, 0, 4, True, True, 1e-6, law)
+    pair_lanes.lane_forces(blk, buf, 0, 4, True, True, 1e-6, law, True)
 
 blk = np.zeros(stores.PAIR_FIELDS * stores.BATCH)
 buf = np.zeros(stores.LANE_FIELDS * stores.BATCH)

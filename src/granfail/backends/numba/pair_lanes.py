@@ -110,29 +110,35 @@ def gather_lane(buf, k, i, j, x, v, w):
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def lane_forces(blk, buf, k0, k1, friction, shear_update, dt, law):
+def lane_forces(blk, buf, k0, k1, friction, shear_update, dt, law, snapshot):
     """Contact forces of lanes ``k0:k1`` (see :func:`_lane_forces_loop`), with the
     SPEC law compiled in as constants where no contact-law option is on: a run-time test of an
     option inside the loop stops it from vectorising (measured 15-20 % slower), and the options'
     loop is a call of its own, compiled once, not inlined into every caller, and not compiled
     at all for ``law=None`` (see :func:`.contact_law.law_options`). The lane bounds are made
     unsigned here, whatever the caller passes, so that the options' loop has one signature (a
-    signed and an unsigned caller compiled it twice, and the step took ~10 s longer to JIT)."""
+    signed and an unsigned caller compiled it twice, and the step took ~10 s longer to JIT).
+
+    ``snapshot`` (a constant where inlined) says whether the lanes' snapshot results (normal and
+    tangential force, sliding) are written too; the steps no snapshot can see skip those 7
+    stores per lane (the options' loop always writes them)."""
     k0 = np.uint64(k0)
     k1 = np.uint64(k1)
     cap_total, limit_fn = law_options(law)
     if cap_total or limit_fn:
         options_loop(law, blk, buf, k0, k1, friction, shear_update, dt)
     else:
-        _lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, False, False)
+        _lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, False, False, snapshot)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def lane_forces_called(blk, buf, k0, k1, friction, shear_update, dt, law):
     """:func:`lane_forces` as a call of its own, compiled once, for the few lanes where a call
     costs nothing that shows (the crossing pairs, 3 % of a column's pairs with two threads):
-    inlined there too, the lane loop was a second copy in the step, seconds of cold JIT."""
-    lane_forces(blk, buf, k0, k1, friction, shear_update, dt, law)
+    inlined there too, the lane loop was a second copy in the step, seconds of cold JIT; and for
+    the walk's lanes at the steps a snapshot can see, the only ones that need the snapshot
+    results). Writes them."""
+    lane_forces(blk, buf, k0, k1, friction, shear_update, dt, law, True)
 
 
 def options_loop(law, blk, buf, k0, k1, friction, shear_update, dt):
@@ -143,14 +149,14 @@ def options_loop(law, blk, buf, k0, k1, friction, shear_update, dt):
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def lane_forces_with_options(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn):
     """:func:`_lane_forces_loop` with the options as run-time values (not inlined)."""
-    _lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn)
+    _lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn, True)
 
 
 route_options(options_loop, lane_forces_with_options)
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def _lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn):
+def _lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, cap_total, limit_fn, snapshot):
     """Contact forces of lanes ``k0:k1`` (block ``blk``, gathered inputs and results in ``buf``).
 
     A lane whose surfaces are apart gets zero results and, if its pair is computed here
@@ -200,13 +206,14 @@ def _lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, cap_total, l
         ft1 = pick(live, ft1, 0.0)
         ft2 = pick(live, ft2, 0.0)
         ft3 = pick(live, ft3, 0.0)
-        buf[L_FNX * BATCH + k] = fnx
-        buf[L_FNY * BATCH + k] = fny
-        buf[L_FNZ * BATCH + k] = fnz
-        buf[L_FTX * BATCH + k] = ft1
-        buf[L_FTY * BATCH + k] = ft2
-        buf[L_FTZ * BATCH + k] = ft3
-        buf[L_SLIDE * BATCH + k] = pick(live & sl, 1.0, 0.0)
+        if snapshot:
+            buf[L_FNX * BATCH + k] = fnx
+            buf[L_FNY * BATCH + k] = fny
+            buf[L_FNZ * BATCH + k] = fnz
+            buf[L_FTX * BATCH + k] = ft1
+            buf[L_FTY * BATCH + k] = ft2
+            buf[L_FTZ * BATCH + k] = ft3
+            buf[L_SLIDE * BATCH + k] = pick(live & sl, 1.0, 0.0)
         buf[L_GX * BATCH + k] = fnx + ft1
         buf[L_GY * BATCH + k] = fny + ft2
         buf[L_GZ * BATCH + k] = fnz + ft3

@@ -106,7 +106,7 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
                     blk[P_OWN * BATCH + k] = 1.0
                     gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
                     ev[k] = p
-                lane_forces_called(blk, buf, 0, n, friction, shear_update, dt, law)
+                lane_forces_called(blk, buf, np.uint64(0), np.uint64(n), friction, shear_update, dt, law)
                 for k in range(n):
                     p = np.uint64(ev[k])
                     dst = pstore[p >> np.uint64(LANE_SHIFT)]
@@ -138,7 +138,10 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
             for k in range(k0, k1):
                 p = base + k
                 gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
-            lane_forces(blk, buf, k0, k1, friction, shear_update, dt, law)
+            if store:  # (the last step of a call: the lanes' snapshot results are kept)
+                lane_forces_called(blk, buf, k0, k1, friction, shear_update, dt, law)
+            else:
+                lane_forces(blk, buf, k0, k1, friction, shear_update, dt, law, False)
             nadds = 0
             for k in range(k0, k1):  # the lanes that add something, without a branch
                 ev[nadds] = k
