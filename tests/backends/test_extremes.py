@@ -131,3 +131,36 @@ def test_empty_scene_and_single_body(backend):
     t = s.time
     assert s.positions[0, 2] == pytest.approx(1.0 - 0.5 * 9.81 * t * t, rel=1e-12)
     assert s.velocities[0, 2] == pytest.approx(-9.81 * t, rel=1e-12)
+
+
+def test_end_of_step_kick_reports_errors_before_rebuilds():
+    """The end of a chunk's step (step._kick_chunk): an infinite force stops the run and is named
+    even where the body would also leave the skin; a body leaving the skin asks for a rebuild;
+    an error found earlier in the step wins over a rebuild."""
+    from granfail.backends.numba import codes
+    from granfail.backends.numba.step import _kick_chunk
+
+    def run(f, err, v=None):
+        n = f.shape[0]
+        x = np.zeros((n, 3))
+        v = np.zeros((n, 3)) if v is None else v
+        out_err = np.array(err, np.int64)
+        errval = np.zeros(n)
+        status = _kick_chunk(0, n, x, v, np.zeros((n, 3)), f, np.zeros((n, 3)), x.copy(), np.ones(n), np.ones(n),
+                             out_err, errval, 1e-3, 5e-4, 1e-6)
+        return status, out_err, errval
+
+    f = np.zeros((3, 3))
+    status, err, _ = run(f, [0, 0, 0])
+    assert status == codes.STATUS_DONE and list(err) == [0, 0, 0]
+    fast = np.zeros((3, 3))
+    fast[1] = (10.0, 0.0, 0.0)  # 1 cm in the next step: more than half the skin (1 mm)
+    status, err, _ = run(f, [0, 0, 0], v=fast)
+    assert status == codes.STATUS_REBUILD and list(err) == [0, codes.FLAG_REBUILD, 0]
+    status, err, _ = run(f, [0, 0, codes.ERR_OVERLAP], v=fast)
+    assert status == codes.STATUS_ERROR and err[2] == codes.ERR_OVERLAP
+    bad = np.zeros((3, 3))
+    bad[1, 0] = np.inf  # would also leave the skin: the error is what is reported
+    status, err, errval = run(bad, [0, 0, 0])
+    assert status == codes.STATUS_ERROR and err[1] == codes.ERR_NONFINITE and errval[1] == np.inf
+    assert err[0] == 0 and err[2] == 0

@@ -21,6 +21,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .branchless import pick
 from .codes import ERR_NONE, ERR_NONFINITE, FLAG_REBUILD, STATUS_DONE, STATUS_ERROR, STATUS_REBUILD
 from .cycles import cycles
 from .pair_lanes import add_pair, add_row, gather_lane, hold, lane_forces, lane_forces_called, put, store_lane
@@ -181,19 +182,41 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
         walls_of_chunk(b0, b1, x, v, w, wstore, wall_off, wall_list, wall_body, wfn, wft, wslide, buf,
                         friction, shear_update, dt, law, max_overlap, store, f, tq, err, errval)
         if kick:
-            status = STATUS_DONE
-            for k in range(b0, b1):
-                _flag_nonfinite(k, f, err, errval)
-                for c in range(3):
-                    v[k, c] += hdt * f[k, c] * inv_mass[k]
-                    w[k, c] += hdt * tq[k, c] * inv_inertia[k]
-                if err[k] != ERR_NONE:
-                    status = STATUS_ERROR
-                elif _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
-                    err[k] = FLAG_REBUILD
-                    status = max(status, STATUS_REBUILD)
-            chunk_status[t] = status
+            chunk_status[t] = _kick_chunk(b0, b1, x, v, w, f, tq, x_ref, inv_mass, inv_inertia, err, errval,
+                                          dt, hdt, skin_half_sq)
         chunk_cycles[t] += cycles() - started
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _kick_chunk(b0, b1, x, v, w, f, tq, x_ref, inv_mass, inv_inertia, err, errval, dt, hdt, skin_half_sq):
+    """The end of a chunk's step once its bodies' forces are final: the second half-kick, the
+    bodies whose next drift would leave half the skin flagged ``FLAG_REBUILD``, and non-finite
+    forces flagged as errors. Returns the chunk's status (``STATUS_ERROR`` before
+    ``STATUS_REBUILD``). One loop over the bodies without a branch (counts and selects); the
+    rare non-finite force is looked for again afterwards."""
+    nonfinite = 0
+    worst = ERR_NONE
+    flagged = 0
+    for k in range(b0, b1):
+        # x * 0 is 0 for a finite x, NaN for inf or NaN
+        nonfinite += pick(f[k, 0] * 0.0 + f[k, 1] * 0.0 + f[k, 2] * 0.0 == 0.0, np.int64(0), np.int64(1))
+        for c in range(3):
+            v[k, c] += hdt * f[k, c] * inv_mass[k]
+            w[k, c] += hdt * tq[k, c] * inv_inertia[k]
+        leaves = _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq)
+        code = err[k]
+        worst = max(worst, code)
+        err[k] = pick(leaves & (code == ERR_NONE), np.int64(FLAG_REBUILD), code)
+        flagged += pick(leaves, np.int64(1), np.int64(0))
+    if nonfinite:  # (rare: the run stops)
+        for k in range(b0, b1):
+            if err[k] == FLAG_REBUILD:
+                err[k] = ERR_NONE
+            _flag_nonfinite(k, f, err, errval)
+        return STATUS_ERROR
+    if worst > ERR_NONE:
+        return STATUS_ERROR
+    return STATUS_REBUILD if flagged else STATUS_DONE
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
