@@ -31,10 +31,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from machine import cpu_model  # noqa: E402
+from machine import cpu_model, write_results  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
-RESULTS = Path(__file__).parent / "results"
 
 _CHILD = """
 import json, sys, time
@@ -121,9 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"working tree / base ({args.base}): fastest blocks {summary['median_ratio_fastest_block']:.3f} "
           f"(faster in {summary['faster_by_fastest_block']} of {len(rounds)} rounds), medians "
           f"{summary['median_ratio_median']:.3f} (faster in {summary['faster_by_median']}); CPU: {summary['cpu']}")
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "ab_builds.json").write_text(json.dumps(summary, indent=2))
-    print(f"wrote {RESULTS / 'ab_builds.json'}")
+    write_results("ab_builds", summary)
     return 0
 
 

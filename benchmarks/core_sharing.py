@@ -36,9 +36,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import granfail  # noqa: E402
 
-from machine import cpu_model  # noqa: E402
+from machine import cpu_model, write_results  # noqa: E402
 
-RESULTS = Path(__file__).parent / "results"
 
 _CHILD = """
 import json, sys, time
@@ -112,9 +111,7 @@ def main(argv: list[str] | None = None) -> int:
                    for k in range(args.repeats))
         print(f"| {backend} | {alone:.3g} | {pair:.3g} | {pair / alone:.2f}x |")
     print(f"CPU: {cpu}")
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "core_sharing.json").write_text(json.dumps(records, indent=2))
-    print(f"wrote {RESULTS / 'core_sharing.json'}")
+    write_results("core_sharing", records)
     return 0
 
 

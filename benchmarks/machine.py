@@ -16,3 +16,15 @@ def cpu_model() -> str:
     except OSError:
         pass
     return platform.processor() or platform.machine()
+
+
+def write_results(name: str, data) -> Path:
+    """Write ``data`` as ``benchmarks/results/NAME.json`` (pretty-printed) and say where."""
+    import json
+
+    folder = Path(__file__).parent / "results"
+    folder.mkdir(exist_ok=True)
+    path = folder / f"{name}.json"
+    path.write_text(json.dumps(data, indent=2))
+    print(f"wrote {path}")
+    return path

@@ -24,7 +24,6 @@ step of each setting, paired median gain, listed pairs, rebuilds, final skin, ``
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -33,7 +32,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import columns  # noqa: E402
-from machine import cpu_model  # noqa: E402
+from machine import cpu_model, write_results  # noqa: E402
 
 from granfail import Simulator  # noqa: E402
 from granfail.protocol.driver import scene_from_checkpoint  # noqa: E402
@@ -42,7 +41,6 @@ from granfail import checkpoints  # noqa: E402
 from granfail.runfile import RunFile, read_file  # noqa: E402
 from granfail import config as _config  # noqa: E402
 
-RESULTS = Path(__file__).parent / "results"
 
 
 def column_cases(threads_list):
@@ -137,9 +135,7 @@ def main(argv=None) -> int:
               f"{t['median_us_per_step']:.0f} ({t['listed_pairs']}, {t['rebuilds_in_blocks']}, "
               f"{t['skin_over_radius']:.3f} R) | {r['paired_median_gain']:.2f}x |")
     print(f"CPU: {cpu_model()}")
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "skin.json").write_text(json.dumps(records, indent=2))
-    print(f"wrote {RESULTS / 'skin.json'}")
+    write_results("skin", records)
     return 0
 
 
