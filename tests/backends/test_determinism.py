@@ -123,12 +123,23 @@ def test_pair_store_round_trip_and_crossing_marks():
     assert npairs > stores.BATCH  # several blocks, the last one partly filled
     rng = np.random.default_rng(0)
     xi, delta = rng.normal(size=(npairs, 3)), rng.random(npairs)
-    pk = stores.pair_constants(sim.pi, sim.pj, sim.rad, sim.mass, sim.mat, sim._coef, sim._mu)
-    store = stores.pack_pairs(pk, xi, delta)
+    store = stores.pair_store(sim.pi, sim.pj, sim.rad, sim.mass, sim.mat, sim._coef, sim._mu, xi, delta)
     assert store.shape == (-(-npairs // stores.BATCH), stores.PAIR_FIELDS * stores.BATCH)
     back_xi, back_delta = stores.unpack_history(store, npairs)
     np.testing.assert_array_equal(back_xi, xi)
     np.testing.assert_array_equal(back_delta, delta)
+    # each constant as NumPy computes it from the bodies, to the bit
+    field = store.reshape(-1, stores.PAIR_FIELDS, stores.BATCH).transpose(1, 0, 2).reshape(stores.PAIR_FIELDS, -1)
+    ri, rj, mi, mj = sim.rad[sim.pi], sim.rad[sim.pj], sim.mass[sim.pi], sim.mass[sim.pj]
+    mats = (sim.mat[sim.pi], sim.mat[sim.pj])
+    expected = {stores.P_RADSUM: ri + rj, stores.P_REFF: ri * rj / (ri + rj), stores.P_MEFF: mi * mj / (mi + mj),
+                stores.P_C0: sim._coef[mats][:, 0], stores.P_C1: sim._coef[mats][:, 1],
+                stores.P_C2: sim._coef[mats][:, 2], stores.P_C3: sim._coef[mats][:, 3], stores.P_MU: sim._mu[mats],
+                stores.P_RI: ri, stores.P_RJ: rj, stores.P_INV_RMIN: 1.0 / np.minimum(ri, rj),
+                stores.P_OWN: np.ones(npairs)}
+    for f, values in expected.items():
+        np.testing.assert_array_equal(field[f, :npairs], values)
+    assert not field[:, npairs:].any()  # the padding of the last block
     cross = neighbours.partition(sim.pi, sim.pj, sim.n_bodies, 3)[2]
     stores.mark_own_pairs(store, cross)
     own = store.reshape(-1, stores.PAIR_FIELDS, stores.BATCH)[:, stores.P_OWN, :].ravel()[:npairs]

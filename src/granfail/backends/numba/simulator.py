@@ -191,8 +191,8 @@ class NumbaSimulator(Simulator):
         history packed in), the split of bodies and pairs between threads, the scratch rows of
         crossing pairs, the walls each body can reach before the next rebuild and their wall
         store."""
-        pk = stores.pair_constants(self.pi, self.pj, self.rad, self.mass, self.mat, self._coef, self._mu)
-        self.pstore = stores.pack_pairs(pk, self.pxi, self.pdelta)
+        self.pstore = stores.pair_store(self.pi, self.pj, self.rad, self.mass, self.mat, self._coef, self._mu,
+                                        self.pxi, self.pdelta)
         self.pg = np.zeros((self.pi.shape[0], stores.PG_WIDTH))
         self._split_between_threads(self.threads)
         self.wall_off, self.wall_list = wall_lanes.build_wall_list(self.x_ref, self.rad, self._wall_type, self._wall_p,

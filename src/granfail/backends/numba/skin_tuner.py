@@ -49,7 +49,7 @@ MAX_FACTOR = 2.0
 SHRINK_AT = 2.0
 #: Intervals shorter than this (steps) say too little about the bodies' speed to shrink on.
 MIN_STEPS = 200
-#: Until a rebuild has been timed, one is taken to cost this many steps (measured: 18-20 on the
+#: Until a rebuild has been timed, one is taken to cost this many steps (measured: 12-20 on the
 #: settled column; the first rebuild of a simulator may include compiling and is not timed).
 GUESS_REBUILD_STEPS = 50
 

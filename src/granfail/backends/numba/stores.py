@@ -19,10 +19,6 @@ from .codes import WALL_PLANE
 #: inf for coincident centres).
 PG_WIDTH = 9
 
-#: Columns of the per-pair constants ``pk`` (set at each neighbour-list build, see
-#: :func:`pair_constants`, and packed into the pair store by :func:`pack_pairs`): R*, m*, the
-#: four pair-table coefficients, mu, r_i + r_j, r_i, r_j, min(r_i, r_j).
-PK_WIDTH = 12
 
 
 #: The pairs are computed in lanes of ``BATCH``: pair p is lane ``p % BATCH`` of block
@@ -77,22 +73,42 @@ M_X, M_Y, M_Z, M_VX, M_VY, M_VZ, M_WX, M_WY, M_WZ, M_FNX, M_FNY, M_FNZ = range(1
 M_GX, M_GY, M_GZ, M_TX, M_TY, M_TZ, M_CR, M_DIST, M_FTX, M_FTY, M_FTZ, M_SLIDE, M_ADDS = range(12, 25)
 
 
-def pair_constants(pi, pj, rad, mass, mat, coef, mu):
-    """Per-pair constants (columns: see :data:`PK_WIDTH`), computed with the same floating-point
-    operations the contact would otherwise do per step, so results do not change by a bit."""
-    ri, rj = rad[pi], rad[pj]
-    mi, mj = mass[pi], mass[pj]
-    radsum = ri + rj
-    pk = np.zeros((pi.shape[0], PK_WIDTH))
-    pk[:, 0] = ri * rj / radsum
-    pk[:, 1] = mi * mj / (mi + mj)
-    pk[:, 2:6] = coef[mat[pi], mat[pj]]
-    pk[:, 6] = mu[mat[pi], mat[pj]]
-    pk[:, 7] = radsum
-    pk[:, 8] = ri
-    pk[:, 9] = rj
-    pk[:, 10] = np.minimum(ri, rj)
-    return pk
+@njit(cache=True, error_model="numpy")
+def pair_store(pi, pj, rad, mass, mat, coef, mu, pxi, pdelta):
+    """The pair store of :func:`compute_forces`: per block of ``BATCH`` pairs, field by field,
+    each pair's constants (``R*``, ``m*``, the four pair-table coefficients ``coef[mat_i,
+    mat_j]``, ``mu``, ``r_i + r_j``, ``r_i``, ``r_j``, ``1 / min(r_i, r_j)``), its history
+    ``pxi`` and overlap ``pdelta``, and every pair marked as computed in its chunk's walk.
+
+    The constants are computed with the floating-point operations the contact would otherwise do
+    per step (no fast-math here), so results do not change by a bit. One pass in compiled code:
+    the same in NumPy took 1.2 ms of a 5 ms rebuild of the 2,400-bead column."""
+    npairs = pi.shape[0]
+    store = np.zeros((max(1, -(-npairs // BATCH)), PAIR_FIELDS * BATCH))
+    for p in range(npairs):
+        i = pi[p]
+        j = pj[p]
+        ri = rad[i]
+        rj = rad[j]
+        mi = mass[i]
+        mj = mass[j]
+        radsum = ri + rj
+        b = store[p // BATCH]
+        k = p % BATCH
+        b[P_RADSUM * BATCH + k] = radsum
+        b[P_REFF * BATCH + k] = ri * rj / radsum
+        b[P_MEFF * BATCH + k] = mi * mj / (mi + mj)
+        for c in range(4):
+            b[(P_C0 + c) * BATCH + k] = coef[mat[i], mat[j], c]
+        b[P_MU * BATCH + k] = mu[mat[i], mat[j]]
+        b[P_RI * BATCH + k] = ri
+        b[P_RJ * BATCH + k] = rj
+        b[P_INV_RMIN * BATCH + k] = 1.0 / min(ri, rj)
+        b[P_OWN * BATCH + k] = 1.0
+        for c in range(3):
+            b[(P_XI0 + c) * BATCH + k] = pxi[p, c]
+        b[P_DELTA * BATCH + k] = pdelta[p]
+    return store
 
 
 def _blank_fields(nfields, nentries):
@@ -111,22 +127,6 @@ def _store_of(fields):
 def _store_field(store, nfields, field, nentries):
     """Field ``field`` of the first ``nentries`` entries of a store, as a view where possible."""
     return store.reshape(store.shape[0], nfields, BATCH)[:, field, :].ravel()[:nentries]
-
-
-def pack_pairs(pk, pxi, pdelta):
-    """The pair store of :func:`compute_forces`: per block of ``BATCH`` pairs, the constants
-    ``pk`` (see :func:`pair_constants`), the history ``pxi`` and the overlaps ``pdelta``, field
-    by field (every pair marked as computed in its chunk's walk)."""
-    npairs = pk.shape[0]
-    fields = _blank_fields(PAIR_FIELDS, npairs)
-    for field, column in ((P_RADSUM, 7), (P_REFF, 0), (P_MEFF, 1), (P_C0, 2), (P_C1, 3), (P_C2, 4),
-                          (P_C3, 5), (P_MU, 6), (P_RI, 8), (P_RJ, 9)):
-        fields[field, :npairs] = pk[:, column]
-    fields[P_INV_RMIN, :npairs] = 1.0 / pk[:, 10]
-    fields[P_OWN, :npairs] = 1.0
-    fields[P_XI0:P_XI2 + 1, :npairs] = pxi.T
-    fields[P_DELTA, :npairs] = pdelta
-    return _store_of(fields)
 
 
 def mark_own_pairs(pstore, cross):
