@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from granfail import ExternalForce, scenes
-from tests.helpers import make, small_column, soft_dt
+from tests.helpers import R, make, small_column, soft_dt
 
 
 def _scene():
@@ -117,7 +117,8 @@ def test_pair_store_round_trip_and_crossing_marks():
     # out unchanged, and only the pairs computed ahead are marked as not computed in the walk.
     from granfail.backends.numba import neighbours, stores
 
-    sim = make("numba", small_column(n_side=4, layers=3, seed=5), dt=soft_dt(), threads=1)
+    # (a fixed skin: a tuned one lists fewer pairs, how many depending on timing)
+    sim = make("numba", small_column(n_side=4, layers=3, seed=5), dt=soft_dt(), threads=1, skin=0.2 * R)
     sim.step(300)
     npairs = len(sim.pi)
     assert npairs > stores.BATCH  # several blocks, the last one partly filled
