@@ -4,6 +4,7 @@ decisions, and that a tuned run is the same run as one at a fixed skin."""
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -36,6 +37,21 @@ def test_frequent_rebuilds_widen_the_skin_and_rare_ones_narrow_it():
         t = _tuner()
         t.record_steps(100, 0.005 / (factor * shell))
         assert t.optimum(skin) == pytest.approx(expect * skin)
+
+
+def test_a_chunk_slowed_by_a_busy_machine_does_not_make_rebuilds_look_cheap():
+    # 10 steps on spinning threads of a busy machine took 100x their time, then the governor fell
+    # back to one thread: the interval is costed at the fast chunks' rate
+    t = _tuner()
+    t.record_steps(1000, 0.25)
+    slow = _tuner()
+    slow.record_steps(10, 10 * 250e-6 * 100)
+    slow.record_steps(990, 990 * 250e-6)
+    assert slow.step_s == pytest.approx(t.step_s)
+    assert slow.optimum(0.1 * R) == pytest.approx(t.optimum(0.1 * R))
+    cut = _tuner()
+    cut.record_steps(1, 1.0)  # a chunk cut short by a rebuild: not timed
+    assert cut.optimum(0.1 * R) == 0.1 * R and cut.shrink_now(0.1 * R) is None
 
 
 def test_the_skin_stays_in_its_range():
@@ -100,7 +116,9 @@ def test_a_tuned_skin_narrows_at_rest_and_changes_no_number():
 def _fast_pair(**kw):
     """Two beads closing at 30 m/s with dt 1e-5: each moves 0.15 mm a step, more than half a
     0.05 R skin and less than half the 0.2 R one; 1 cm apart."""
-    return make("numba", two_spheres(15.0, 0.5, gap=0.01), dt=1e-5, stability="warn", **kw)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # (dt far above the stable limit, on purpose)
+        return make("numba", two_spheres(15.0, 0.5, gap=0.01), dt=1e-5, stability="warn", **kw)
 
 
 def test_a_body_outrunning_a_narrowed_list_widens_it_back():
@@ -113,7 +131,10 @@ def test_a_body_outrunning_a_narrowed_list_widens_it_back():
     assert sim._skin == pytest.approx(0.2 * R) and sim.step_count == 3
     # the blow-up guard is the fixed default's: faster than half of 0.2 R a step still stops
     with pytest.raises(NumericalBlowUpError, match="half the neighbour skin"):
-        make("numba", two_spheres(30.0, 0.5, gap=0.01), dt=1e-5, stability="warn").step(3)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            fast = make("numba", two_spheres(30.0, 0.5, gap=0.01), dt=1e-5, stability="warn")
+        fast.step(3)
 
 
 def test_a_restored_state_keeps_a_tuned_skin_and_yields_to_a_given_one():

@@ -15,7 +15,8 @@ between rebuilds grows in proportion to the skin), so the cost is least where th
 at ``s* = s sqrt(rebuild share / shell share)`` from the shares measured at skin ``s``
 (between :data:`MIN_SKIN` and :data:`MAX_SKIN`):
 
-- rebuild share: the wall time of a rebuild over the wall time of the steps since the last one;
+- rebuild share: the wall time of a rebuild over the wall time of the steps since the last one
+  (at the rate of the fastest chunk among them, see :meth:`SkinTuner.record_steps`);
 - shell share: the part of a step's time that the last bit of skin costs, ``d(cost)/ds x s``:
   :data:`PAIR_WORK_SHARE` x the local slope of the listed pairs against the skin, times ``s``,
   over the listed pairs; the slope is measured at each rebuild from the listed pairs whose gap
@@ -70,7 +71,7 @@ class SkinTuner:
         self.start_skin = START_SKIN * self.radius
         self.rebuild_s: float | None = None  # running mean wall time of one rebuild
         self.steps = 0  # since the last rebuild
-        self.step_s = 0.0  # wall time of those steps
+        self.fastest_step_s = math.inf  # the least wall time per step of a chunk since then
         self.listed = 0
         self.within_half = 0
 
@@ -81,23 +82,35 @@ class SkinTuner:
         if timed:
             self.rebuild_s = wall_s if self.rebuild_s is None else 0.5 * (self.rebuild_s + wall_s)
         self.steps = 0
-        self.step_s = 0.0
+        self.fastest_step_s = math.inf
         self.listed = int(listed)
         self.within_half = int(within_half)
 
     def record_steps(self, steps: int, wall_s: float) -> None:
-        """``steps`` steps took ``wall_s`` s of wall time."""
+        """A chunk of ``steps`` steps took ``wall_s`` s of wall time.
+
+        The interval's steps are costed at the fastest chunk's rate, not the mean: on a busy
+        machine a chunk on spinning threads can take 100 times its time (until the thread
+        governor falls back to one thread), and a mean that counted it would make rebuilds look
+        cheap and narrow the skin for nothing (chunks of fewer than 2 steps are not timed)."""
         self.steps += int(steps)
-        self.step_s += float(wall_s)
+        if steps >= 2 and wall_s > 0.0:
+            self.fastest_step_s = min(self.fastest_step_s, float(wall_s) / steps)
+
+    @property
+    def step_s(self) -> float:
+        """The wall time of the interval's steps, at the fastest chunk's rate (inf if none was timed)."""
+        return self.steps * self.fastest_step_s if self.steps else 0.0
 
     def _shares(self) -> tuple[float, float] | None:
-        if self.steps == 0 or self.step_s <= 0.0 or self.listed == 0:
+        step_s = self.step_s
+        if self.steps == 0 or not 0.0 < step_s < math.inf or self.listed == 0:
             return None
         rebuild_s = self.rebuild_s
         if rebuild_s is None:
-            rebuild_s = GUESS_REBUILD_STEPS * self.step_s / self.steps
+            rebuild_s = GUESS_REBUILD_STEPS * self.fastest_step_s
         shell = PAIR_WORK_SHARE * 2.0 * max(self.listed - self.within_half, 1) / self.listed
-        return rebuild_s / self.step_s, shell
+        return rebuild_s / step_s, shell
 
     def optimum(self, skin: float) -> float:
         """The skin for the next list (a rebuild is due now), from the interval that ends."""
