@@ -6,7 +6,8 @@ The failure force against the filling height
 both friction sets of SPEC section 1, each point the mean over fills with the spread (min-max)
 as error bars; the inset shows the shallow beds with the hydrostatic limit, the weight of the
 whole bed in ``F_0`` units, ``D_c^2 H - 2/3`` (``D_c``, ``H`` in ``D_i``; our choice of the
-limit: the pull lifts everything above the floor). Without ``--quick`` it also runs 3 mm beads
+limit: the pull lifts everything above the floor; in the wider column a shallow bed lets the
+intruder out below it, without lifting the whole bed). Without ``--quick`` it also runs 3 mm beads
 at ``D_c = 1.49`` and the reference case with each friction coefficient lowered alone (right).
 
     python examples/failure_force_vs_height.py [--quick] [--backend numba|liggghts] [--out DIR]
