@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -69,7 +70,6 @@ def run_cases(path: Path):
         radius = float(np.min(scene.bodies.radii))
 
         def make(skin, ckpt=ckpt, scene=scene, opts=opts):
-            from dataclasses import replace
             sim = Simulator.create("numba", scene, replace(opts, skin=skin, threads=1, thread_fallback=False))
             sim.restore_state(ckpt["sim_state"])  # (with its skin, 0.2 R: where a tuned one starts)
             return sim

@@ -113,12 +113,11 @@ def time_configs(scene, steps: int, warmup: int, rounds: int, have_liggghts: boo
                     if backend == "numba":
                         alive[config] = sim
                 blocks[config].append(_block(sim, steps))
+                info[config]["skin_m"] = float(sim._skin)  # (Numba's tuned skin: where it ended)
                 if backend == "numba":
                     info[config]["neighbour_rebuilds"] = int(sim.rebuilds)
-                    info[config]["skin_m"] = float(sim._skin)  # (tuned: where it ended)
                     info[config]["skin"] = "tuned"
                 else:
-                    info[config]["skin_m"] = float(sim._skin)
                     info[config]["skin"] = "default" if skin is None else "0.05 R"
                     sim.close()
     finally:

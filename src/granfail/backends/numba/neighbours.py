@@ -79,7 +79,7 @@ def build_pairs(x, rad, large, skin):
             for a in range(a0, a1):
                 for b in range(a + 1, a1):
                     if _within(xs, rs, a, b, skin):
-                        ci, cj, count = _append(ci, cj, count, min(order[a], order[b]), max(order[a], order[b]))
+                        ci, cj, count = _append(ci, cj, count, order[a], order[b])
             for off in range(13):
                 # the offsets after (0, 0, 0) in (dx, dy, dz) order: 14..26 of the 27
                 dx = (14 + off) // 9 - 1
@@ -94,8 +94,7 @@ def build_pairs(x, rad, large, skin):
                 for a in range(a0, a1):
                     for b in range(cstart[cc], cstart[cc + 1]):
                         if _within(xs, rs, a, b, skin):
-                            ci, cj, count = _append(ci, cj, count, min(order[a], order[b]),
-                                                    max(order[a], order[b]))
+                            ci, cj, count = _append(ci, cj, count, order[a], order[b])
     for k in range(n):
         if not large[k]:
             continue
@@ -103,7 +102,7 @@ def build_pairs(x, rad, large, skin):
             if m == k or (large[m] and m < k):
                 continue
             if _within(x, rad, k, m, skin):
-                ci, cj, count = _append(ci, cj, count, min(k, m), max(k, m))
+                ci, cj, count = _append(ci, cj, count, k, m)
     return _sorted_pairs(ci, cj, count, n)
 
 
@@ -162,7 +161,7 @@ def _within(x, rad, k, m, skin):
 
 @njit(cache=True, error_model="numpy")
 def _append(ci, cj, count, a, b):
-    """Append the pair (a, b), doubling the arrays when full."""
+    """Append the pair of bodies a and b (as ``(min, max)``), doubling the arrays when full."""
     if count == ci.shape[0]:
         grown_i = np.empty(2 * count, np.int64)
         grown_j = np.empty(2 * count, np.int64)
@@ -170,8 +169,8 @@ def _append(ci, cj, count, a, b):
             grown_i[e] = ci[e]
             grown_j[e] = cj[e]
         ci, cj = grown_i, grown_j
-    ci[count] = a
-    cj[count] = b
+    ci[count] = min(a, b)
+    cj[count] = max(a, b)
     return ci, cj, count + 1
 
 

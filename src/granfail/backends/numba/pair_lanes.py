@@ -133,11 +133,10 @@ def lane_forces(blk, buf, k0, k1, friction, shear_update, dt, law, snapshot):
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def lane_forces_called(blk, buf, k0, k1, friction, shear_update, dt, law):
-    """:func:`lane_forces` as a call of its own, compiled once, for the few lanes where a call
-    costs nothing that shows (the crossing pairs, 3 % of a column's pairs with two threads):
-    inlined there too, the lane loop was a second copy in the step, seconds of cold JIT; and for
-    the walk's lanes at the steps a snapshot can see, the only ones that need the snapshot
-    results). Writes them."""
+    """:func:`lane_forces` with the snapshot results written, as a call of its own, compiled once,
+    for the lanes where a call costs nothing that shows: the crossing pairs (3 % of a column's
+    pairs with two threads; inlined there too, the lane loop was a second copy in the step,
+    seconds of cold JIT) and the walk's lanes at the steps a snapshot can see."""
     lane_forces(blk, buf, k0, k1, friction, shear_update, dt, law, True)
 
 

@@ -2,8 +2,8 @@
 
 The skin trades two costs. Every listed pair is gathered and computed each step, touching or not
 (the lanes of :mod:`.pair_lanes`), so a wider skin lists more pairs that do nothing; a narrower
-skin lets the bodies reach it sooner, and each rebuild of the list costs as much as a few dozen
-steps. On the settled 2,400-bead column a skin of 0.2 x the bead radius lists 8,149 pairs for
+skin lets the bodies reach it sooner, and each rebuild of the list costs a dozen steps or
+more. On the settled 2,400-bead column a skin of 0.2 x the bead radius lists 8,149 pairs for
 4,553 contacts, 0.04 x the radius 6,304. What is best depends on how fast the bodies move:
 pouring a column wants the wide skin, the slow pull that follows rebuilds once in thousands of
 steps and wants the narrow one. Results do not depend on the skin or on when the list is rebuilt
@@ -102,24 +102,24 @@ class SkinTuner:
         """The wall time of the interval's steps, at the fastest chunk's rate (inf if none was timed)."""
         return self.steps * self.fastest_step_s if self.steps else 0.0
 
-    def _shares(self) -> tuple[float, float] | None:
+    def _factor(self) -> float | None:
+        """``sqrt(rebuild share / shell share)`` of the interval so far: the optimum skin over the
+        current one (``None`` until the interval has a timed chunk and a rebuild has listed pairs)."""
         step_s = self.step_s
-        if self.steps == 0 or not 0.0 < step_s < math.inf or self.listed == 0:
+        if not 0.0 < step_s < math.inf or self.listed == 0:
             return None
         rebuild_s = self.rebuild_s
         if rebuild_s is None:
             rebuild_s = GUESS_REBUILD_STEPS * self.fastest_step_s
         shell = PAIR_WORK_SHARE * 2.0 * max(self.listed - self.within_half, 1) / self.listed
-        return rebuild_s / step_s, shell
+        return math.sqrt(rebuild_s / step_s / shell)
 
     def optimum(self, skin: float) -> float:
         """The skin for the next list (a rebuild is due now), from the interval that ends."""
-        shares = self._shares()
-        if shares is None:
+        factor = self._factor()
+        if factor is None:
             return skin
-        rebuild, shell = shares
-        best = skin * math.sqrt(rebuild / shell)
-        best = min(max(best, skin / MAX_FACTOR), skin * MAX_FACTOR)
+        best = skin * min(max(factor, 1.0 / MAX_FACTOR), MAX_FACTOR)
         return min(max(best, self.min_skin), self.max_skin)
 
     def shrink_now(self, skin: float) -> float | None:
@@ -127,11 +127,8 @@ class SkinTuner:
         enough that the skin is :data:`SHRINK_AT` times wider than the optimum."""
         if skin <= self.min_skin or self.steps < MIN_STEPS:
             return None
-        shares = self._shares()
-        if shares is None:
-            return None
-        rebuild, shell = shares
-        if skin * math.sqrt(rebuild / shell) * SHRINK_AT > skin:
+        factor = self._factor()
+        if factor is None or factor * SHRINK_AT > 1.0:
             return None
         return max(skin / MAX_FACTOR, self.min_skin)
 
