@@ -21,7 +21,27 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np  # noqa: E402
 
 from _gallery import parser, plt, run_config, save, study_folder, study_grid, sweep_progress  # noqa: E402
-from granfail import study  # noqa: E402
+from granfail import config, study  # noqa: E402
+
+
+def extra_studies(base: dict, seeds: list) -> list[tuple[str, str, dict, dict]]:
+    """The studies beside the grid, cheapest first, as ``(tag, variant, base config, grid)``: the
+    reference case with each friction coefficient lowered alone (Table 1 otherwise), then 3 mm
+    beads at ``D_c = 1.49`` (about 4.6x the beads of the 5 mm column, the longest runs of the
+    study). A Hertz contact lasts in proportion to the bead size, so the 3 mm runs take time
+    steps smaller by 3/5: the same steps per impact in the pour and the same fraction of the
+    Rayleigh step in the pull as the 5 mm runs."""
+    out = []
+    for key, low in (("scene.mu_intruder_bead", 0.40), ("scene.mu_bead_bead", 0.35), ("scene.mu_bead_side", 0.25)):
+        name = key.split(".")[1]
+        out.append((name, f"{name} = {low}", base, {key: [low], "seed": seeds}))
+    small = 0.003
+    scale = small / base["scene"]["bead_diameter"]
+    sim = base["simulation"]
+    steps = {k: float(f"{sim[k] * scale:.6g}") for k in ("dt", "pull_dt") if isinstance(sim[k], (int, float))}
+    out.append(("3mm", "3 mm beads", config.merge(base, {"simulation": steps}),
+                {"scene.bead_diameter": [small], "scene.column_diameter": [1.49], "seed": seeds}))
+    return out
 
 
 def main(argv=None):
@@ -32,6 +52,9 @@ def main(argv=None):
     grid = study_grid(args.quick)
     heights, seeds = grid["scene.fill_height"], grid["seed"]
     folder = study_folder(args)
+    extras = [] if args.quick else extra_studies(base, seeds)
+    for _, _, cfg, g in [("grid", "", base, grid)] + extras:
+        study.check_grid(cfg, g, args.backend)  # every point of every study checked before hours of runs
 
     # %%
     # The grid: one run per point, made (or resumed) by granfail.study.sweep, reused next time.
@@ -39,17 +62,10 @@ def main(argv=None):
                        on_result=sweep_progress("grid", len(study.grid_points(grid))))
     extra = []
     if not args.quick:
-        # Cheapest first: each friction coefficient lowered alone (Table 1 otherwise), then the
-        # 3 mm beads (about 4.6x the beads of the 5 mm column, the longest runs of the study).
-        for key, low in (("scene.mu_intruder_bead", 0.40), ("scene.mu_bead_bead", 0.35), ("scene.mu_bead_side", 0.25)):
-            g = {key: [low], "seed": seeds}
-            extra += [dict(r, variant=f"{key.split('.')[1]} = {low}")
-                      for r in study.sweep(base, g, folder, backend=args.backend, plot=False, max_workers=2,
-                                           tag=key.split(".")[1], on_result=sweep_progress(key, len(seeds)))]
-        extra_grid = {"scene.bead_diameter": [0.003], "scene.column_diameter": [1.49], "seed": seeds}
-        extra += [dict(r, variant="3 mm beads") for r in study.sweep(base, extra_grid, folder, backend=args.backend,
-                                                                  plot=False, max_workers=2, tag="3mm",
-                                                                  on_result=sweep_progress("3 mm beads", len(seeds)))]
+        for tag, variant, cfg, g in extras:
+            extra += [dict(r, variant=variant)
+                      for r in study.sweep(cfg, g, folder, backend=args.backend, plot=False, max_workers=2, tag=tag,
+                                           on_result=sweep_progress(variant, len(study.grid_points(g))))]
         # The reference case itself (Table 1 friction, 5 mm beads), from the grid, to compare with.
         ref = base["scene"]
         extra += [dict(r, variant="reference (Table 1)") for r in rows

@@ -60,6 +60,27 @@ def test_gallery_script_runs_quick(script, gallery_out):
         assert str(out) in proc.stdout
 
 
+def test_every_point_of_the_full_failure_force_study_passes_the_checks_of_a_run(monkeypatch):
+    # The full study runs for a day and its --quick test does not reach the extras beside the
+    # grid: every point it would run must pass the checks a run makes first (a time step too
+    # long for the 3 mm beads once stopped it after the grid's 60 runs).
+    import importlib
+
+    from granfail import study
+
+    monkeypatch.syspath_prepend(str(EXAMPLES))
+    script = importlib.import_module("failure_force_vs_height")
+    gallery = importlib.import_module("_gallery")
+    base, grid = gallery.run_config(False), gallery.study_grid(False)
+    extras = script.extra_studies(base, grid["seed"])
+    assert [e[0] for e in extras] == ["mu_intruder_bead", "mu_bead_bead", "mu_bead_side", "3mm"]
+    assert len(study.check_grid(base, grid)) == 60
+    for tag, _, cfg, g in extras:
+        assert len(study.check_grid(cfg, g)) == len(grid["seed"]), tag
+    small = extras[-1][2]["simulation"]
+    assert (small["dt"], small["pull_dt"]) == (0.6 * base["simulation"]["dt"], 0.6 * base["simulation"]["pull_dt"])
+
+
 def test_docstring_is_a_gallery_header():
     for script in GALLERY:
         text = (EXAMPLES / script).read_text()

@@ -9,7 +9,7 @@ import pytest
 
 import granfail
 from granfail import config, study
-from granfail.errors import ConfigError
+from granfail.errors import ConfigError, StabilityError
 
 from tests.protocol.conftest import SMALL
 
@@ -38,6 +38,18 @@ def test_bad_grid_is_rejected_before_any_run(tmp_path):
     with pytest.raises(ConfigError, match=r"grid point \{'scene.column_diameter': 0.9\}.*not wider"):
         study.sweep(BASE, {"scene.column_diameter": [1.75, 0.9]}, tmp_path / "s")
     assert not (tmp_path / "s").exists()
+
+
+def test_a_point_above_the_stable_time_step_is_named_before_any_run(tmp_path):
+    # The study preset's time steps resolve a 5 mm bead's impacts; a 3 mm bead's contacts last
+    # 3/5 as long, too few steps: refused for that point, before the 5 mm point runs.
+    base = config.build(preset="study")
+    with pytest.raises(StabilityError, match=r"grid point \{'scene.bead_diameter': 0.003\}: time step above"):
+        study.sweep(base, {"scene.bead_diameter": [0.005, 0.003]}, tmp_path / "s")
+    assert not (tmp_path / "s").exists()
+    scaled = config.merge(base, {"simulation": {"dt": 6e-7, "pull_dt": 1.2e-6}})
+    cfgs = study.check_grid(scaled, {"scene.bead_diameter": [0.003], "seed": [0, 1]})
+    assert [(c["scene"]["bead_diameter"], c["seed"]) for c in cfgs] == [(0.003, 0), (0.003, 1)]
 
 
 @pytest.fixture(scope="module")

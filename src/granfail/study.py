@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from . import config as _config
-from .errors import ConfigError
+from .errors import ConfigError, StabilityError
 from .runlock import RunFileBusyError
 
 #: The grid of SPEC section 7: F_pf against H for both column diameters and both friction sets.
@@ -142,8 +142,6 @@ def sweep(base: Mapping[str, Any], grid: Mapping[str, Sequence[Any]], out_dir: s
         Several grids sharing one folder (and so their common points' runs): the table files of
         this one are ``study-TAG.json``, ``study-TAG.csv`` (and the plot ``F_pf_vs_H-TAG.png``).
     """
-    from .protocol.plan import make_plan
-
     if max_workers is not None and (isinstance(max_workers, bool) or max_workers < 1):
         raise ConfigError(f"max_workers = {max_workers!r} must be an integer >= 1")
 
@@ -153,15 +151,7 @@ def sweep(base: Mapping[str, Any], grid: Mapping[str, Sequence[Any]], out_dir: s
     points_file, table_file, plot_file = (POINTS_FILE, TABLE_FILE, PLOT_FILE) if tag is None else (
         f"study-{tag}.json", f"study-{tag}.csv", f"F_pf_vs_H-{tag}.png")
     points = grid_points(grid)
-    configs = []
-    for point in points:
-        try:
-            cfg = _config.merge(base, _config.nest(point))
-            _config.check_feasible(cfg)
-            make_plan(cfg, backend)   # time step and backend too: every error before any run
-        except ConfigError as exc:
-            raise ConfigError(f"grid point {point}: {exc}") from None
-        configs.append(cfg)
+    configs = check_grid(base, grid, backend)
     out.mkdir(parents=True, exist_ok=True)
     names = [point_name(p) for p in points]
     (out / points_file).write_text(json.dumps({"grid": dict(grid), "base": dict(base),
@@ -194,6 +184,33 @@ def sweep(base: Mapping[str, Any], grid: Mapping[str, Sequence[Any]], out_dir: s
     if plot:
         plot_study(ordered, out / plot_file)
     return ordered
+
+
+def check_grid(base: Mapping[str, Any], grid: Mapping[str, Sequence[Any]],
+               backend: str | None = None) -> list[dict[str, Any]]:
+    """Every point's complete config, in grid order, each checked as a run would check it
+    (keys, values, feasibility of the column, time step against the stable limit, backend).
+
+    Nothing runs and nothing is written: a study script can check all its grids at once before
+    hours of runs (:func:`sweep` does this first).
+
+    Raises
+    ------
+    ConfigError, StabilityError
+        Naming the first point that fails and why.
+    """
+    from .protocol.plan import make_plan
+
+    configs = []
+    for point in grid_points(grid):
+        try:
+            cfg = _config.merge(base, _config.nest(point))
+            _config.check_feasible(cfg)
+            make_plan(cfg, backend)   # time step and backend too: every error before any run
+        except (ConfigError, StabilityError) as exc:
+            raise type(exc)(f"grid point {point}: {exc}") from None
+        configs.append(cfg)
+    return configs
 
 
 def _precheck_reuse(cfg: Mapping[str, Any], out: Path, backend: str | None) -> None:
