@@ -80,6 +80,34 @@ def test_a_machine_that_gets_busy_is_noticed_at_once_and_a_quiet_one_again_by_th
     assert g.current == 2 and g.switches == 2
 
 
+def test_a_lucky_probe_of_two_threads_on_a_busy_machine_costs_a_few_steps_not_a_chunk():
+    clock = FakeClock()
+    g = ThreadGovernor(2, clock=clock)
+    g.record(*g.plan(1000), 1.0)  # the untimed warm-up chunk
+    threads, steps = g.plan(1000)
+    assert (threads, steps) == (2, PROBE_STEPS)
+    g.record(2, steps, steps * 1.7e-4)  # lucky: both threads ran inside one time slice
+    threads, steps = g.plan(1000)
+    assert (threads, steps) == (1, PROBE_STEPS)
+    g.record(1, steps, steps * 3e-3)  # unlucky: one thread preempted for a while
+    assert g.current == 2
+    # Busy in truth: chunks of two threads grow from a few steps, so the first slow one is short
+    # and its alarm brings the probe of one thread that wins (a whole chunk would cost 30 s).
+    spent = _drive(g, clock, {1: 3e-4, 2: 3e-2}, 1.0)
+    assert g.current == 1 and g.switches == 1
+    assert 0.0 < spent[2] <= 2 * PROBE_STEPS * 3e-2 + 1e-12
+    # On a quiet machine the chunks reach the caller's length after a few doublings.
+    q = ThreadGovernor(2, clock=FakeClock())
+    q.record(*q.plan(1000), 1.0)
+    lengths = []
+    for _ in range(12):
+        threads, steps = q.plan(1000)
+        if threads == 2:
+            lengths.append(steps)
+        q.record(threads, steps, steps * (1.7e-4 if threads == 2 else 3e-4))
+    assert lengths[:3] == [PROBE_STEPS, 2 * PROBE_STEPS, 4 * PROBE_STEPS] and lengths[-1] == 1000
+
+
 def test_chunks_cut_short_by_a_rebuild_are_not_timed():
     clock = FakeClock()
     g = ThreadGovernor(2, clock=clock)

@@ -38,6 +38,12 @@ SWITCH_MARGIN = 0.9
 #: A chunk this many times slower per step than the best chunk seen at the same count means the
 #: machine changed: probe the other count at once.
 SLOWDOWN_ALARM = 3.0
+#: Once the asked count is taken (at the start, or when a probe of it wins), its chunks grow from
+#: ``PROBE_STEPS`` steps by this factor per timed chunk up to the caller's chunk: a probe of a
+#: few steps can win by luck on a busy machine (both threads inside one time slice), and a whole
+#: chunk on spinning threads there would cost 100x its time before the alarm could act (seen
+#: once: 1,000 steps of a small column in 2.5 s instead of 0.03 s).
+RAMP_FACTOR = 2
 
 
 class ThreadGovernor:
@@ -66,6 +72,7 @@ class ThreadGovernor:
         self._next_probe = -float("inf")         # measure both counts first, with short chunks
         self._probing: int | None = None
         self._warm = False
+        self._ramp = PROBE_STEPS                 # the most steps of the next chunk at the asked count
         self.switches = 0
         self.probes = 0
 
@@ -85,6 +92,8 @@ class ThreadGovernor:
             self._probing = self.other
             self.probes += 1
             return self._probing, min(steps, PROBE_STEPS)
+        if self.current == self.asked:
+            return self.current, min(steps, self._ramp)
         return self.current, steps
 
     def record(self, threads: int, steps: int, wall_s: float) -> None:
@@ -104,12 +113,16 @@ class ThreadGovernor:
             if per_step < SWITCH_MARGIN * self._per_step[self.current]:
                 self.current = threads
                 self.switches += 1
+                self._ramp = RAMP_FACTOR * PROBE_STEPS
                 self._interval = FIRST_PROBE_INTERVAL_S
             else:
                 self._interval = min(2.0 * self._interval, MAX_PROBE_INTERVAL_S)
             self._next_probe = now + self._interval
-        elif (threads == self.current == self.asked and best is not None
-              and per_step > SLOWDOWN_ALARM * best):
-            # The machine got busier: try one thread now. Not the other way round: a probe of
-            # several threads is what costs on a busy machine, so it waits for its schedule.
-            self._next_probe = now
+        elif threads == self.current == self.asked:
+            if best is not None and per_step > SLOWDOWN_ALARM * best:
+                # The machine got busier: try one thread now. Not the other way round: a probe of
+                # several threads is what costs on a busy machine, so it waits for its schedule.
+                self._next_probe = now
+                self._ramp = PROBE_STEPS
+            else:
+                self._ramp = RAMP_FACTOR * max(self._ramp, steps)
