@@ -30,11 +30,11 @@ REFERENCE = "reference\n(Table 1)"
 
 
 def extra_studies(base: dict, seeds: list) -> list[tuple[str, str, dict, dict]]:
-    """The studies beside the grid, cheapest first, as ``(tag, label, base config, grid)``: the
-    reference case with each friction coefficient lowered alone to its value in the lower set
-    (Table 1's in brackets in the label; Table 1 for the others), then 3 mm
-    beads at ``D_c = 1.49`` (about 4.6x the beads of the 5 mm column, the longest runs of the
-    study). A Hertz contact lasts in proportion to the bead size, so the 3 mm runs take time
+    """The studies beside the grid, in the order of the figure, as ``(tag, label, base config,
+    grid)``: the reference case with each friction coefficient lowered alone to its value in the
+    lower set (Table 1's in brackets in the label; Table 1 for the others), then 3 mm beads at
+    ``D_c = 1.49`` (about 4.8x the beads of the 5 mm column, the longest runs of the study). A
+    Hertz contact lasts in proportion to the bead size, so the 3 mm runs take time
     steps smaller by 3/5: the same steps per impact in the pour and the same fraction of the
     Rayleigh step in the pull as the 5 mm runs."""
     out = []
@@ -60,19 +60,20 @@ def main(argv=None):
     heights, seeds = grid["scene.fill_height"], grid["seed"]
     folder = study_folder(args)
     extras = [] if args.quick else extra_studies(base, seeds)
-    for _, _, cfg, g in [("grid", "", base, grid)] + extras:
-        study.check_grid(cfg, g, args.backend)  # every point of every study checked before hours of runs
 
     # %%
-    # The grid: one run per point, made (or resumed) by granfail.study.sweep, reused next time.
-    rows = study.sweep(base, grid, folder, backend=args.backend, plot=False, max_workers=2,
-                       on_result=sweep_progress("grid", len(study.grid_points(grid))))
-    extra = []
-    if not args.quick:
-        for tag, variant, cfg, g in extras:
-            extra += [dict(r, variant=variant)
-                      for r in study.sweep(cfg, g, folder, backend=args.backend, plot=False, max_workers=2, tag=tag,
-                                           on_result=sweep_progress(tag, len(study.grid_points(g))))]
+    # The grid and the studies beside it: one run per point, made (or resumed) by
+    # granfail.study.sweeps and reused next time; all points go through one pool of two workers
+    # (every point checked first), the longest (the 3 mm beads) first so that both end together.
+    studies = ([(tag, cfg, g) for tag, _, cfg, g in extras if tag == "3mm"] + [(None, base, grid)]
+               + [(tag, cfg, g) for tag, _, cfg, g in extras if tag != "3mm"])
+    progress = {tag: sweep_progress(tag or "grid", len(study.grid_points(g))) for tag, _, g in studies}
+    tables = dict(zip((tag for tag, _, _ in studies),
+                      study.sweeps(studies, folder, backend=args.backend, plot=False, max_workers=2,
+                                   on_result=lambda tag, row: progress[tag](row))))
+    rows = tables[None]
+    extra = [dict(r, variant=variant) for tag, variant, _, _ in extras for r in tables[tag]]
+    if extras:
         # The reference case itself (Table 1 friction, 5 mm beads), from the grid, to compare with.
         ref = base["scene"]
         extra += [dict(r, variant=REFERENCE) for r in rows

@@ -102,6 +102,44 @@ def test_a_tagged_grid_in_the_same_folder_reuses_its_runs_and_keeps_the_first_ta
         study.sweep(BASE, {"seed": [1]}, out, tag="a/b")
 
 
+class _CountingPool:
+    """A process pool that counts the points submitted to it."""
+
+    def __init__(self) -> None:
+        from concurrent.futures import ProcessPoolExecutor
+
+        from granfail._processes import process_context
+
+        self.pool, self.submitted = ProcessPoolExecutor(1, mp_context=process_context()), []
+
+    def submit(self, fn, *args, **kwargs):
+        self.submitted.append(args[1])
+        return self.pool.submit(fn, *args, **kwargs)
+
+
+@needs_numba
+def test_several_studies_share_one_pool_and_a_shared_point_runs_once(local_sweep):
+    out, rows = local_sweep
+    pool = _CountingPool()
+    seen = []
+    try:
+        tables = study.sweeps([("both", BASE, {"seed": [1, 2]}), ("second", BASE, {"seed": [2]})], out,
+                              executor=pool, plot=False, on_result=lambda tag, row: seen.append((tag, row["seed"])))
+    finally:
+        pool.pool.shutdown()
+    assert sorted(pool.submitted) == sorted(str(out / r["name"]) for r in rows)   # 3 rows, 2 points
+    assert [[r["F_pf_escape"] for r in t] for t in tables] == [[r["F_pf_escape"] for r in rows],
+                                                               [rows[1]["F_pf_escape"]]]
+    assert sorted(seen) == [("both", 1), ("both", 2), ("second", 2)]
+    assert len(list(csv.DictReader(open(out / "study-second.csv")))) == 1
+    # The same point with another config in a second study would share its folder: refused first.
+    other = config.merge(BASE, {"pull": {"rate": BASE["pull"]["rate"] * 2}})
+    with pytest.raises(ConfigError, match=r"grid point \{'seed': 1\} of study 'x' has another config \(pull.rate\)"):
+        study.sweeps([(None, BASE, {"seed": [1]}), ("x", other, {"seed": [1]})], out)
+    with pytest.raises(ConfigError, match="a tag of its own"):
+        study.sweeps([("a", BASE, {"seed": [1]}), ("a", BASE, {"seed": [2]})], out)
+
+
 @needs_numba
 def test_sweep_on_a_dask_cluster(local_sweep, tmp_path):
     distributed = pytest.importorskip("dask.distributed")

@@ -6,7 +6,8 @@ executor: a local ``ProcessPoolExecutor`` by default, or any other ``Executor`` 
 ``dask.distributed.Client(...).get_executor()`` for a cluster. Each point runs in its own
 folder; a point with a ``summary.json`` is done and skipped, a point with a run file is resumed
 from its checkpoint, so an interrupted study picks up where it stopped. The results go to one
-CSV table and a plot of ``F_pf`` against ``H`` per column diameter.
+CSV table and a plot of ``F_pf`` against ``H`` per column diameter. :func:`sweeps` runs several
+such studies in one folder through one executor, so that no worker idles between them.
 """
 
 from __future__ import annotations
@@ -141,49 +142,109 @@ def sweep(base: Mapping[str, Any], grid: Mapping[str, Sequence[Any]], out_dir: s
     tag : str, optional
         Several grids sharing one folder (and so their common points' runs): the table files of
         this one are ``study-TAG.json``, ``study-TAG.csv`` (and the plot ``F_pf_vs_H-TAG.png``).
+        To run several such grids through one pool at once, see :func:`sweeps`.
+    """
+    report = None if on_result is None else (lambda _tag, row: on_result(row))
+    return sweeps([(tag, base, grid)], out_dir, executor=executor, max_workers=max_workers, backend=backend,
+                  on_result=report, plot=plot, force=force)[0]
+
+
+def sweeps(studies: Sequence[tuple[str | None, Mapping[str, Any], Mapping[str, Sequence[Any]]]],
+           out_dir: str | Path, *, executor: Executor | None = None, max_workers: int | None = None,
+           backend: str | None = None, on_result: Callable[[str | None, dict[str, Any]], None] | None = None,
+           plot: bool = True, force: bool = False) -> list[list[dict[str, Any]]]:
+    """Several studies sharing one folder, every point of all of them through one executor.
+
+    Run one after another, studies of a few points each leave workers idle while the last point
+    of each finishes (three points on two workers: a worker idles for a whole run); here the
+    next study's points fill them. Points are submitted in the order given, so put the longest
+    runs first for the pool to end together. A point in several studies runs once.
+
+    Parameters
+    ----------
+    studies : sequence of ``(tag, base, grid)``
+        As :func:`sweep`'s ``tag``, ``base`` and ``grid``; at most one tag ``None`` (the
+        folder's ``study.json`` and ``study.csv``), the others distinct.
+    on_result : callable, optional
+        Called with the study's tag and each finished row.
+    out_dir, executor, max_workers, backend, plot, force
+        As for :func:`sweep`.
+
+    Returns
+    -------
+    list of list of dict
+        Each study's rows, in the order of ``studies``.
     """
     if max_workers is not None and (isinstance(max_workers, bool) or max_workers < 1):
         raise ConfigError(f"max_workers = {max_workers!r} must be an integer >= 1")
-
-    if tag is not None and (not isinstance(tag, str) or not tag or not all(c.isalnum() or c in "-_." for c in tag)):
-        raise ConfigError(f"tag = {tag!r} must be a non-empty name of letters, digits, '-', '_' or '.'")
+    tags = [t for t, _, _ in studies]
+    for tag in tags:
+        if tag is not None and (not isinstance(tag, str) or not tag
+                                or not all(c.isalnum() or c in "-_." for c in tag)):
+            raise ConfigError(f"tag = {tag!r} must be a non-empty name of letters, digits, '-', '_' or '.'")
+    if len(set(tags)) != len(tags):
+        raise ConfigError(f"tags {tags!r}: each study of a folder needs a tag of its own (one may be None)")
     out = Path(out_dir)
-    points_file, table_file, plot_file = (POINTS_FILE, TABLE_FILE, PLOT_FILE) if tag is None else (
-        f"study-{tag}.json", f"study-{tag}.csv", f"F_pf_vs_H-{tag}.png")
-    points = grid_points(grid)
-    configs = check_grid(base, grid, backend)
+    # Every point of every study checked before any runs; a point shared by two studies runs once.
+    points, unique, where = [], {}, []
+    for tag, base, grid in studies:
+        pts = grid_points(grid)
+        points.append(pts)
+        mine = []
+        for point, cfg in zip(pts, check_grid(base, grid, backend)):
+            name = point_name(point)
+            if name in unique and config_differences(unique[name], cfg):
+                diff = ", ".join(config_differences(unique[name], cfg)[:3])
+                raise ConfigError(f"grid point {point} of study {tag!r} has another config ({diff}) than the same "
+                                  "point of an earlier study: both would run in one folder")
+            unique.setdefault(name, cfg)
+            mine.append(name)
+        where.append(mine)
     out.mkdir(parents=True, exist_ok=True)
-    names = [point_name(p) for p in points]
-    (out / points_file).write_text(json.dumps({"grid": dict(grid), "base": dict(base),
-                                               "points": [{"name": n, "point": p} for n, p in zip(names, points)]},
-                                              indent=2, default=str) + "\n")
+    for (tag, base, grid), pts, names in zip(studies, points, where):
+        (out / _table_files(tag)[0]).write_text(json.dumps(
+            {"grid": dict(grid), "base": dict(base), "points": [{"name": n, "point": p} for n, p in zip(names, pts)]},
+            indent=2, default=str) + "\n")
     own = executor is None
     if own:
         executor = ProcessPoolExecutor(mp_context=_process_context(), max_workers=max_workers or max(1, (os.cpu_count() or 2) // 2))
-    rows: dict[int, dict[str, Any]] = {}
+    rows: list[dict[int, dict[str, Any]]] = [{} for _ in studies]
     try:
         if not force:
-            for cfg, name in zip(configs, names):  # every reuse refused before any point runs
+            for name, cfg in unique.items():  # every reuse refused before any point runs
                 _precheck_reuse(cfg, out / name, backend)
-        futures = {executor.submit(run_point, cfg, str(out / name), backend, force): k
-                   for k, (cfg, name) in enumerate(zip(configs, names))}
+        futures = {executor.submit(run_point, cfg, str(out / name), backend, force): name
+                   for name, cfg in unique.items()}
         from concurrent.futures import as_completed
 
         for fut in as_completed(futures):
-            k = futures[fut]
+            name = futures[fut]
             summary = fut.result()
-            row = {"name": names[k], **points[k], **{key: summary.get(key) for key in TABLE_KEYS}}
-            rows[k] = row
-            if on_result is not None:
-                on_result(row)
+            for s, names in enumerate(where):
+                for k in (k for k, n in enumerate(names) if n == name):
+                    row = {"name": name, **points[s][k], **{key: summary.get(key) for key in TABLE_KEYS}}
+                    rows[s][k] = row
+                    if on_result is not None:
+                        on_result(tags[s], row)
     finally:
         if own:
             executor.shutdown(wait=True, cancel_futures=True)
-    ordered = [rows[k] for k in sorted(rows)]
-    write_table(ordered, out / table_file)
-    if plot:
-        plot_study(ordered, out / plot_file)
-    return ordered
+    tables = []
+    for tag, got in zip(tags, rows):
+        ordered = [got[k] for k in sorted(got)]
+        _, table_file, plot_file = _table_files(tag)
+        write_table(ordered, out / table_file)
+        if plot:
+            plot_study(ordered, out / plot_file)
+        tables.append(ordered)
+    return tables
+
+
+def _table_files(tag: str | None) -> tuple[str, str, str]:
+    """The points, table and plot files of a study (``tag`` None: the folder's main study)."""
+    if tag is None:
+        return POINTS_FILE, TABLE_FILE, PLOT_FILE
+    return f"study-{tag}.json", f"study-{tag}.csv", f"F_pf_vs_H-{tag}.png"
 
 
 def check_grid(base: Mapping[str, Any], grid: Mapping[str, Sequence[Any]],
