@@ -20,7 +20,6 @@ from .codes import WALL_PLANE
 PG_WIDTH = 9
 
 
-
 #: The pairs are computed in lanes of ``BATCH``: pair p is lane ``p % BATCH`` of block
 #: ``p // BATCH``. A block keeps its pairs' constants and contact history field by field (field
 #: f of lane k at ``f * BATCH + k`` of the block's row in ``pstore``); each step the bodies'
@@ -73,6 +72,12 @@ M_X, M_Y, M_Z, M_VX, M_VY, M_VZ, M_WX, M_WY, M_WZ, M_FNX, M_FNY, M_FNZ = range(1
 M_GX, M_GY, M_GZ, M_TX, M_TY, M_TZ, M_CR, M_DIST, M_FTX, M_FTY, M_FTZ, M_SLIDE, M_ADDS = range(12, 25)
 
 
+@njit(cache=True)
+def blocks_for(nentries):
+    """Blocks of ``BATCH`` lanes that hold ``nentries`` entries (at least one block)."""
+    return max(1, -(-nentries // BATCH))
+
+
 @njit(cache=True, error_model="numpy")
 def pair_store(pi, pj, rad, mass, mat, coef, mu, pxi, pdelta):
     """The pair store of :func:`compute_forces`: per block of ``BATCH`` pairs, field by field,
@@ -84,7 +89,7 @@ def pair_store(pi, pj, rad, mass, mat, coef, mu, pxi, pdelta):
     per step (no fast-math here), so results do not change by a bit. One pass in compiled code:
     the same in NumPy took 1.2 ms of a 5 ms rebuild of the 2,400-bead column."""
     npairs = pi.shape[0]
-    store = np.zeros((max(1, -(-npairs // BATCH)), PAIR_FIELDS * BATCH))
+    store = np.zeros((blocks_for(npairs), PAIR_FIELDS * BATCH))
     for p in range(npairs):
         i = pi[p]
         j = pj[p]
@@ -113,7 +118,7 @@ def pair_store(pi, pj, rad, mass, mat, coef, mu, pxi, pdelta):
 
 def _blank_fields(nfields, nentries):
     """Field-by-entry array for a store of ``nentries`` (padded to whole blocks, at least one)."""
-    return np.zeros((nfields, max(1, -(-nentries // BATCH)) * BATCH))
+    return np.zeros((nfields, blocks_for(nentries) * BATCH))
 
 
 def _store_of(fields):
