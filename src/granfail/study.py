@@ -185,25 +185,24 @@ def sweeps(studies: Sequence[tuple[str | None, Mapping[str, Any], Mapping[str, S
     if len(set(tags)) != len(tags):
         raise ConfigError(f"tags {tags!r}: each study of a folder needs a tag of its own (one may be None)")
     out = Path(out_dir)
-    # Every point of every study checked before any runs; a point shared by two studies runs once.
-    points, unique, where = [], {}, []
-    for tag, base, grid in studies:
-        pts = grid_points(grid)
-        points.append(pts)
-        mine = []
-        for point, cfg in zip(pts, check_grid(base, grid, backend)):
+    # Every point of every study checked before any runs; a point shared by two studies runs
+    # once, its row going to each (study s, row k) in ``targets[name]``.
+    points = [grid_points(grid) for _, _, grid in studies]
+    unique: dict[str, dict[str, Any]] = {}
+    targets: dict[str, list[tuple[int, int]]] = {}
+    for s, (tag, base, grid) in enumerate(studies):
+        for k, (point, cfg) in enumerate(zip(points[s], check_grid(base, grid, backend))):
             name = point_name(point)
-            if name in unique and config_differences(unique[name], cfg):
-                diff = ", ".join(config_differences(unique[name], cfg)[:3])
-                raise ConfigError(f"grid point {point} of study {tag!r} has another config ({diff}) than the same "
-                                  "point of an earlier study: both would run in one folder")
+            diff = config_differences(unique[name], cfg) if name in unique else []
+            if diff:
+                raise ConfigError(f"grid point {point} of study {tag!r} has another config ({', '.join(diff[:3])}) "
+                                  "than the same point of an earlier study: both would run in one folder")
             unique.setdefault(name, cfg)
-            mine.append(name)
-        where.append(mine)
+            targets.setdefault(name, []).append((s, k))
     out.mkdir(parents=True, exist_ok=True)
-    for (tag, base, grid), pts, names in zip(studies, points, where):
+    for (tag, base, grid), pts in zip(studies, points):
         (out / _table_files(tag)[0]).write_text(json.dumps(
-            {"grid": dict(grid), "base": dict(base), "points": [{"name": n, "point": p} for n, p in zip(names, pts)]},
+            {"grid": dict(grid), "base": dict(base), "points": [{"name": point_name(p), "point": p} for p in pts]},
             indent=2, default=str) + "\n")
     own = executor is None
     if own:
@@ -220,12 +219,11 @@ def sweeps(studies: Sequence[tuple[str | None, Mapping[str, Any], Mapping[str, S
         for fut in as_completed(futures):
             name = futures[fut]
             summary = fut.result()
-            for s, names in enumerate(where):
-                for k in (k for k, n in enumerate(names) if n == name):
-                    row = {"name": name, **points[s][k], **{key: summary.get(key) for key in TABLE_KEYS}}
-                    rows[s][k] = row
-                    if on_result is not None:
-                        on_result(tags[s], row)
+            for s, k in targets[name]:
+                row = {"name": name, **points[s][k], **{key: summary.get(key) for key in TABLE_KEYS}}
+                rows[s][k] = row
+                if on_result is not None:
+                    on_result(tags[s], row)
     finally:
         if own:
             executor.shutdown(wait=True, cancel_futures=True)
