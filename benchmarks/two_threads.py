@@ -6,7 +6,7 @@ caches with it, by an amount that changes from minute to minute. So this benchma
 one process and in interleaved blocks (each pair of blocks seconds apart):
 
 - ``column``: the settled column (as in ``throughput.py``) on one thread and on two, with the
-  balance of the chunks between threads on (the default) and off (the even split);
+  even split (the default) and with the balance of the chunks between threads on;
 - ``twin``: two copies of the column 1 m apart, one per thread: the same work per thread with
   nothing shared between the threads (no crossing pairs, no shared bodies). Its two-thread
   gain is the most this host gave two threads of this code at that time: the ceiling.
@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     cases = {
         "column 1 thread": (column, dict(threads=1)),
         "column 2 threads": (column, dict(threads=2)),
-        "column 2 threads, even split": (column, dict(threads=2, thread_balance=False)),
+        "column 2 threads, balanced": (column, dict(threads=2, thread_balance=True)),
         "twin 1 thread": (twin, dict(threads=1)),
         "twin 2 threads": (twin, dict(threads=2, thread_balance=False)),
     }
@@ -96,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
         return float(np.median(us[one] / us[two]))
 
     engine = gain("column 1 thread", "column 2 threads")
-    even = gain("column 1 thread", "column 2 threads, even split")
+    balanced = gain("column 1 thread", "column 2 threads, balanced")
     ceiling = gain("twin 1 thread", "twin 2 threads")
     cpu = cpu_model()
     stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
@@ -104,14 +104,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'case':32s} {'median us/step':>15s} {'best':>8s}")
     for name, v in us.items():
         print(f"{name:32s} {np.median(v):15.0f} {v.min():8.0f}")
-    print(f"two threads over one (paired medians): column {engine:.2f}x (even split {even:.2f}x), "
+    print(f"two threads over one (paired medians): column {engine:.2f}x (balanced {balanced:.2f}x), "
           f"twin (the host's ceiling) {ceiling:.2f}x; column / ceiling {engine / ceiling:.2f}")
     records = [{"case": name, "median_us_per_step": float(np.median(v)), "best_us_per_step": float(v.min()),
                 "blocks": args.blocks, "steps": args.steps, "n_particles": sims[name].n_bodies - 1}
                for name, v in us.items()]
-    records.append({"case": "gains", "column_two_over_one": engine, "column_even_two_over_one": even,
+    records.append({"case": "gains", "column_two_over_one": engine, "column_balanced_two_over_one": balanced,
                     "twin_two_over_one": ceiling, "column_over_ceiling": engine / ceiling,
-                    "shares": [float(s) for s in sims["column 2 threads"]._chunk_balancer.shares]})
+                    "shares": [float(s) for s in sims["column 2 threads, balanced"]._chunk_balancer.shares]})
     for r in records:
         r.update(cpu=cpu, threads=2, when=stamp)
     RESULTS.mkdir(exist_ok=True)

@@ -73,9 +73,11 @@ class SimulatorOptions:
         for any thread count). Turn it off to time a fixed thread count.
     thread_balance : bool
         Numba with more than one thread: count the cycles each thread spends on its share of a
-        step and move the split of the bodies between threads until they finish together (one
-        core of a shared machine can be slower than another for minutes). Results do not depend
-        on it (they are the same for any split); turn it off to time the even split.
+        step and move the split of the bodies between threads until they finish together. Off
+        by default: on the shared development host it gained nothing over the even split in
+        3,700 paired rounds (docs/engine.md); turn it on where one core is slower than the
+        other for long stretches and in proportion to its work (a processor with fast and slow
+        cores). Results do not depend on it (they are the same for any split).
     """
 
     dt: float = 5e-7
@@ -90,7 +92,7 @@ class SimulatorOptions:
     tangential_cap: str = "spring"
     limit_damping: bool = False
     thread_fallback: bool = True
-    thread_balance: bool = True
+    thread_balance: bool = False
 
     def __post_init__(self) -> None:
         check_real(self.dt, "dt", low=0.0, low_open=True)

@@ -83,7 +83,7 @@ class _Recording(ChunkBalancer):
 def test_the_kernels_count_each_threads_cycles_for_every_call(monkeypatch):
     monkeypatch.setattr(numba_simulator, "ChunkBalancer", _Recording)
     sim = make("numba", small_column(n_side=4, layers=3), dt=soft_dt(), threads=2, thread_fallback=False,
-               chunk_steps=100)
+               chunk_steps=100, thread_balance=True)
     sim.step(300)
     calls = sim._chunk_balancer.calls
     assert sum(steps for _, steps in calls) == 300
@@ -109,7 +109,7 @@ def test_moving_the_split_every_call_leaves_the_trajectory_bit_identical(monkeyp
     one.step(1500)
     monkeypatch.setattr(numba_simulator, "ChunkBalancer", _Jumpy)
     two = make("numba", small_column(n_side=4, layers=3, seed=7), dt=soft_dt(), threads=2,
-               thread_fallback=False, chunk_steps=37)
+               thread_fallback=False, chunk_steps=37, thread_balance=True)
     seen = set()
     for _ in range(30):
         two.step(50)
@@ -123,11 +123,15 @@ def test_moving_the_split_every_call_leaves_the_trajectory_bit_identical(monkeyp
     np.testing.assert_array_equal(a.contacts.tangential_force, b.contacts.tangential_force)
 
 
-def test_thread_balance_off_keeps_the_even_split_and_the_option_is_checked():
+@pytest.mark.parametrize("asked", [{}, {"thread_balance": False}], ids=["default", "off"])
+def test_thread_balance_off_keeps_the_even_split_and_the_option_is_checked(monkeypatch, asked):
+    # off by default (BENCHMARKS.md, "The balance over 25 minutes"): no balancer is made, even one
+    # that would move the split at every call
+    monkeypatch.setattr(numba_simulator, "ChunkBalancer", _Jumpy)
     sim = make("numba", small_column(n_side=4, layers=3), dt=soft_dt(), threads=2, thread_fallback=False,
-               thread_balance=False)
+               chunk_steps=50, **asked)
     sim.step(300)
-    assert sim._balancer(2) is None
+    assert sim._balancer(2) is None and getattr(sim, "_chunk_balancer", None) is None
     expected = neighbours.partition(sim.pi, sim.pj, sim.n_bodies, 2)[0]
     np.testing.assert_array_equal(sim._chunks[0], expected)
     with pytest.raises(ConfigError, match="thread_balance = 'yes'"):
