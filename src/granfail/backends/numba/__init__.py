@@ -1,17 +1,12 @@
 """Native DEM backend compiled with Numba (registered as ``"numba"``)."""
 
-import os
+from pathlib import Path
 
-import numba
+from .threading_layer import prefer_openmp
 
-# OpenMP first: on this project's 2-core machines a 2-thread step of the 2,400-bead column took
-# 163 us with GNU OpenMP and 623 us with TBB (1 thread: 272 us; BENCHMARKS.md). GNU OpenMP is not
-# fork-safe, so granfail's own process pools use the "forkserver" start method. A user's
+# GNU OpenMP first, before any kernel can run (see .threading_layer); a user's
 # NUMBA_THREADING_LAYER or NUMBA_THREADING_LAYER_PRIORITY still wins.
-if "NUMBA_THREADING_LAYER" not in os.environ and "NUMBA_THREADING_LAYER_PRIORITY" not in os.environ:
-    numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
-
-from pathlib import Path  # noqa: E402
+prefer_openmp()
 
 from ._cache_guard import clear_stale_cache  # noqa: E402
 

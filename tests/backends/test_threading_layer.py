@@ -1,0 +1,74 @@
+"""numba's threading layer: GNU OpenMP asked for in time, and a warning when it was asked too late
+(backends/numba/threading_layer.py). Each case runs in a fresh process: numba picks its layer
+once per process, and this one has picked it already."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+_SCENE = """
+import json, os, warnings
+import numpy as np
+from numba import njit, prange
+
+@njit(parallel=True)
+def users_own_parallel_code(a):
+    for i in prange(a.shape[0]):
+        a[i] += 1.0
+
+def made(threads):
+    from granfail import Simulator, scenes
+    s, g = scenes.pullout_column(youngs_scale=1e-3)
+    scene = s.with_bodies(scenes.lattice_beads(s, g, 0.04))
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        Simulator.create("numba", scene, dt=1.5e-5, threads=threads)
+    return [str(w.message) for w in seen if issubclass(w.category, RuntimeWarning)]
+"""
+
+
+def _run(body: str) -> dict:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_THREADING_LAYER")}
+    res = subprocess.run([sys.executable, "-c", _SCENE + textwrap.dedent(body)], capture_output=True, text=True,
+                         env=env, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def test_a_layer_chosen_before_the_backend_was_imported_is_warned_about_with_its_name_and_the_fix():
+    out = _run("""
+        import numba
+        numba.config.THREADING_LAYER = "workqueue"   # what the user's code ran on first
+        users_own_parallel_code(np.zeros(4))
+        two, one = made(2), made(1)
+        print(json.dumps({"layer": numba.threading_layer(), "two": two, "one": one}))
+    """)
+    assert out["layer"] == "workqueue"
+    assert len(out["two"]) == 1, out
+    message = out["two"][0]
+    assert "'workqueue'" in message and "'omp'" in message and "NUMBA_THREADING_LAYER=omp" in message
+    assert out["one"] == []  # one thread runs alike on every layer
+
+
+def test_the_backend_imported_first_gets_openmp_and_no_warning_even_after_other_parallel_code():
+    out = _run("""
+        import numba
+        import granfail.backends.numba  # noqa: F401
+        users_own_parallel_code(np.zeros(4))
+        two = made(2)
+        try:
+            from numba.np.ufunc import omppool  # noqa: F401
+            has_omp = True
+        except ImportError:
+            has_omp = False
+        print(json.dumps({"layer": numba.threading_layer(), "two": two, "has_omp": has_omp}))
+    """)
+    if not out["has_omp"]:
+        pytest.skip("numba has no GNU OpenMP layer on this machine")
+    assert out == {"layer": "omp", "two": [], "has_omp": True}
