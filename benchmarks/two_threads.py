@@ -9,7 +9,9 @@ one process and in interleaved blocks (each pair of blocks seconds apart):
   even split (the default) and with the balance of the chunks between threads on;
 - ``twin``: two copies of the column 1 m apart, one per thread: the same work per thread with
   nothing shared between the threads (no crossing pairs, no shared bodies). Its two-thread
-  gain is the most this host gave two threads of this code at that time: the ceiling.
+  gain is the most this host gave two threads of this code at that time: the ceiling. It still
+  synchronises its threads at every step; two processes with a copy each gained more (1.93x
+  against 1.58x in quiet minutes; BENCHMARKS.md, "Two processes against two threads").
 
 Usage::
 
