@@ -75,7 +75,7 @@ class SimulatorOptions:
         Numba with more than one thread: count the cycles each thread spends on its share of a
         step and move the split of the bodies between threads until they finish together. Off
         by default: on the shared development host it gained nothing over the even split in
-        3,700 paired rounds (docs/engine.md); turn it on where one core is slower than the
+        5,900 paired rounds over two 25-minute runs (docs/engine.md); turn it on where one core is slower than the
         other for long stretches and in proportion to its work (a processor with fast and slow
         cores). Results do not depend on it (they are the same for any split).
     """
