@@ -4,6 +4,7 @@ On this project's 2-core machines a 2-thread step of the 2,400-bead column took 
 GNU OpenMP and 584-591 us (best block; 1.1-1.2 ms in the median) with TBB, whose every parallel
 region costs more there (BENCHMARKS.md, "numba's threading layer, chosen too early"); one thread
 ran alike on both.
+
 numba picks its layer once per process, at the first parallel loop anything runs: asking for
 OpenMP when this package is imported is enough unless a parallel numba function ran before. That
 case is warned about when a simulator that would use several threads is made.
@@ -47,9 +48,10 @@ def chosen_layer() -> str | None:
 def warn_if_not_preferred(threads: int) -> None:
     """Warn when a simulator with ``threads`` > 1 will run on a layer other than GNU OpenMP that was
     chosen before this package could ask for OpenMP (not when the user chose it, nor where numba
-    fell back from OpenMP itself, on a machine without it)."""
+    fell back from OpenMP itself, on a machine without it). A user's choice of layer leaves
+    ``_asked_too_late`` false (see :func:`prefer_openmp`)."""
     layer = chosen_layer()
-    if threads < 2 or not _asked_too_late or layer in (None, PREFERRED) or user_chose_layer():
+    if threads < 2 or not _asked_too_late or layer in (None, PREFERRED):
         return
     warnings.warn(
         f"numba's threading layer in this process is {layer!r}: a parallel numba function ran before "
