@@ -43,6 +43,19 @@ def add_pair(i, j, res, acc, f, tq, err, errval, max_overlap):
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def lane_result(buf, k):
+    """What lane k (unsigned) adds to its bodies, for :func:`add_pair`. The offsets are unsigned
+    too: a signed sum (an int constant plus an unsigned lane) is an index numba guards against
+    wrapping below zero, and those guards were a third of the instructions of the loop that adds
+    the lanes to the bodies, which indexes its lanes through a list."""
+    k = np.uint64(k)
+    return (buf[np.uint64(L_GX * BATCH) + k], buf[np.uint64(L_GY * BATCH) + k], buf[np.uint64(L_GZ * BATCH) + k],
+            buf[np.uint64(L_TX * BATCH) + k], buf[np.uint64(L_TY * BATCH) + k], buf[np.uint64(L_TZ * BATCH) + k],
+            buf[np.uint64(L_CRI * BATCH) + k], buf[np.uint64(L_CRJ * BATCH) + k],
+            buf[np.uint64(L_RATIO * BATCH) + k])
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def hold(k, f, tq):
     """Body k's force and torque, to be summed in registers while its pairs are walked (its
     pairs are consecutive and nothing else adds to it meanwhile: the same sums in the same order

@@ -24,9 +24,9 @@ from numba import njit, prange
 from .branchless import pick
 from .codes import ERR_NONE, ERR_NONFINITE, FLAG_REBUILD, STATUS_DONE, STATUS_ERROR, STATUS_REBUILD
 from .cycles import cycles
-from .pair_lanes import add_pair, add_row, gather_lane, hold, lane_forces, lane_forces_called, put, store_lane
-from .stores import (BATCH, L_ADDS, L_CRI, L_CRJ, L_GX, L_GY, L_GZ, L_RATIO, L_TX, L_TY, L_TZ, LANE_MASK,
-                     LANE_SHIFT, P_OWN, P_XI0, PAIR_FIELDS, PG_WIDTH, block_span)
+from .pair_lanes import (add_pair, add_row, gather_lane, hold, lane_forces, lane_forces_called, lane_result, put,
+                         store_lane)
+from .stores import BATCH, L_ADDS, L_GX, LANE_MASK, LANE_SHIFT, P_OWN, P_XI0, PAIR_FIELDS, PG_WIDTH, block_span
 from .wall_lanes import walls_of_chunk
 
 #: Numba's parallel transformations limited to the explicit ``prange`` loops: the kernels have
@@ -167,10 +167,7 @@ def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
                     held = i
                     holding = True
                     acc = hold(i, f, tq)
-                res = (buf[L_GX * BATCH + k], buf[L_GY * BATCH + k], buf[L_GZ * BATCH + k],
-                       buf[L_TX * BATCH + k], buf[L_TY * BATCH + k], buf[L_TZ * BATCH + k],
-                       buf[L_CRI * BATCH + k], buf[L_CRJ * BATCH + k], buf[L_RATIO * BATCH + k])
-                acc = add_pair(i, j, res, acc, f, tq, err, errval, max_overlap)
+                acc = add_pair(i, j, lane_result(buf, k), acc, f, tq, err, errval, max_overlap)
             if holding:
                 put(held, acc, f, tq)
             if store:
