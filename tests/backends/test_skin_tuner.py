@@ -137,6 +137,26 @@ def test_a_body_outrunning_a_narrowed_list_widens_it_back():
         fast.step(3)
 
 
+def test_a_restored_packing_at_rest_narrows_the_skin_without_waiting_for_a_rebuild():
+    """A state restored into a tuned simulator (a resumed run, a fork of a packing, the pull's own
+    time step) comes with its pair list, built for the state's skin: the tuner must weigh that
+    list at once. It used to learn of a list only at a rebuild, so a packing at rest stayed at the
+    0.2 R of its state until a body happened to reach the skin (27,000 steps on a reference
+    packing)."""
+    settled = _settled(skin=0.2 * R)
+    settled.step(26000)  # (a rattler still reaches the skin every 10,000 steps or so: none in the next 4,000)
+    state = settled.save_state()
+    rebuilds = settled.rebuilds
+    settled.step(4000)
+    assert settled.rebuilds == rebuilds  # at rest: no body reaches the 0.2 R skin in these steps
+    tuned = _settled()
+    tuned.restore_state(state)
+    assert tuned._skin == pytest.approx(0.2 * R)
+    tuned.step(4000)
+    assert tuned._skin < 0.6 * 0.2 * R
+    np.testing.assert_array_equal(tuned.x, settled.x)  # (and the same run)
+
+
 def test_a_restored_state_keeps_a_tuned_skin_and_yields_to_a_given_one():
     """A state saved by a tuned run goes on at its skin in a tuned simulator, and at the skin of
     the options in one given a skin (with a list built for it: the state's was built for a

@@ -180,12 +180,19 @@ class NumbaSimulator(Simulator):
         self.x_ref = self.x.copy()
         self._derive_neighbour_data()
         self.rebuilds = getattr(self, "rebuilds", 0) + 1
-        if self._skin_tuner is not None:
-            # (the first rebuild of this object may include compiling the neighbour kernels)
-            within_half = neighbours.count_within(self.x, self.rad, self.pi, self.pj, 0.5 * self._skin)
-            self._skin_tuner.record_rebuild(time.perf_counter() - started, self.pi.shape[0], int(within_half),
-                                            timed=getattr(self, "_rebuilt_once", False))
-            self._rebuilt_once = True
+        # (the first rebuild of this object may include compiling the neighbour kernels)
+        self._show_list_to_tuner(time.perf_counter() - started, timed=getattr(self, "_rebuilt_once", False))
+        self._rebuilt_once = True
+
+    def _show_list_to_tuner(self, wall_s: float, timed: bool) -> None:
+        """Tell the skin tuner (if any) of the pair list now in use: its size and how many of its
+        pairs lie within half the skin (the slope of the list against the skin), and what the
+        rebuild that made it cost (``timed``). Until it knows a list, the tuner cannot weigh the
+        skin, and a packing at rest might not rebuild for millions of steps."""
+        if self._skin_tuner is None:
+            return
+        within_half = neighbours.count_within(self.x_ref, self.rad, self.pi, self.pj, 0.5 * self._skin)
+        self._skin_tuner.record_rebuild(wall_s, self.pi.shape[0], int(within_half), timed=timed)
 
     def _derive_neighbour_data(self) -> None:
         """What follows from the pair list, the bodies at the last build and the thread count, so
@@ -461,6 +468,8 @@ class NumbaSimulator(Simulator):
             self._rebuild()
         else:
             self._derive_neighbour_data()
+            # (the state's list, not built here: nothing to time)
+            self._show_list_to_tuner(0.0, timed=False)
 
     # ---------------------------------------------------------------------- changing bodies
     def add_bodies(self, bodies: Bodies) -> np.ndarray:
