@@ -128,7 +128,8 @@ def test_a_body_outrunning_a_narrowed_list_widens_it_back():
     sim._skin = sim._skin_tuner.min_skin  # as the tuner leaves a packing at rest
     sim._rebuild()
     sim.step(3)
-    assert sim._skin == pytest.approx(0.2 * R) and sim.step_count == 3
+    # doubled until half of it holds a step's 0.15 mm (0.02 R -> 0.16 R), at most to 0.2 R
+    assert 2 * 0.15e-3 < sim._skin <= 0.2 * R and sim._skin < 2 * 2 * 0.15e-3 and sim.step_count == 3
     # the blow-up guard is the fixed default's: faster than half of 0.2 R a step still stops
     with pytest.raises(NumericalBlowUpError, match="half the neighbour skin"):
         with warnings.catch_warnings():

@@ -4,7 +4,7 @@ The skin trades two costs. Every listed pair is gathered and computed each step,
 (the lanes of :mod:`.pair_lanes`), so a wider skin lists more pairs that do nothing; a narrower
 skin lets the bodies reach it sooner, and each rebuild of the list costs a dozen steps or
 more. On the settled 2,400-bead column a skin of 0.2 x the bead radius lists 8,149 pairs for
-4,553 contacts, 0.04 x the radius 6,304. What is best depends on how fast the bodies move:
+4,553 contacts, 0.04 x the radius 6,304, 0.02 x the radius 5,901. What is best depends on how fast the bodies move:
 pouring a column wants the wide skin, the slow pull that follows rebuilds once in thousands of
 steps and wants the narrow one. Results do not depend on the skin or on when the list is rebuilt
 (pairs apart add nothing, and the history moves with its pair), so the tuner changes no number,
@@ -39,7 +39,10 @@ PAIR_WORK_SHARE = 0.55
 #: would move that far in one step right after a rebuild stops the run as a blow-up
 #: ("displacement per step"), so a wider skin would loosen that guard; pouring a column, the
 #: fastest phase of a run, has its optimum near 0.2 anyway (measured rebuild cost and speeds).
-MIN_SKIN = 0.05
+#: The narrowest, 0.02, is where a packing at rest goes: 0.05 of before listed 9-10 % more pairs
+#: and was 2-4 % slower per step than 0.02 on the settled column and on the pull start of two
+#: full-fidelity reference packings, rebuilds included (0.01: no faster than 0.02).
+MIN_SKIN = 0.02
 MAX_SKIN = 0.2
 START_SKIN = 0.2
 #: A skin changes at most by this factor per rebuild (the measured shares are noisy).
