@@ -13,7 +13,7 @@ Usage::
 
 where A and B are git revisions of this repository (``HEAD~1``) or folders holding a
 ``granfail`` package (``src``). The simulator of the checkout drives both; only the compiled
-step (``run_chunk``) differs, so the two builds must share ``run_chunk``'s signature (the
+step (``run_steps``) differs, so the two builds must share ``run_steps``'s signature (the
 creation of both copies uses B's kernels). Prints one line; writes nothing.
 """
 

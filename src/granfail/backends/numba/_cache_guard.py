@@ -13,7 +13,7 @@ import hashlib
 from pathlib import Path
 
 #: The modules that hold compiled (cached) kernels; any edit of one invalidates them all.
-KERNEL_MODULES = ("branchless", "cycles", "codes", "contact_law", "stores", "pair_lanes", "wall_lanes", "neighbours", "step")
+KERNEL_MODULES = ("atomics", "branchless", "cycles", "codes", "contact_law", "stores", "pair_lanes", "wall_lanes", "neighbours", "step")
 STAMP_NAME = "granfail-kernels.sha256"
 
 

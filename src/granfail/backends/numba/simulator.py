@@ -15,7 +15,7 @@ from ...physics import (INERTIA_FACTOR, SQRT_FIVE_SIXTHS, damping_beta, effectiv
 from ...scene import Bodies, CylinderWall, ExternalForce, PlaneWall, Scene
 from ...simulator import Simulator, SimulatorOptions, body_indices
 from ...snapshot import ContactSet, Snapshot
-from . import codes, neighbours, step, stores, wall_lanes
+from . import atomics, codes, neighbours, step, stores, wall_lanes
 from .skin_tuner import SkinTuner
 from .thread_balance import ChunkBalancer
 from .thread_governor import ThreadGovernor
@@ -253,20 +253,29 @@ class NumbaSimulator(Simulator):
     def _forces(self, shear_update: bool) -> None:
         """Recompute forces at the current state (after creation or a change of bodies)."""
         self._set_threads()
-        step.compute_forces(self.x, self.v, self.w, self.mass, self.ext0, self.extrate, self.ext_t0, self._gravity,
-                         self.time, self.options.dt,
-                         self.pi, self.pj, self.pstore, self.pfn, self.pft, self.pslide, self.pg, *self._chunks,
-                         self.wstore, self.wall_off, self.wall_list, self.wall_body, self.wfn, self.wft, self.wslide,
-                         self._friction, shear_update, self._law, self.options.max_overlap_fraction, True,
-                         self.f, self.tq, self.err, self.errval,
-                         False, 0.0, self.inv_mass, self.inv_inertia, self.x_ref, 0.0,
-                         np.zeros(self._chunks[0].shape[0] - 1, np.int64),  # (no kick)
-                         np.zeros(self._chunks[0].shape[0] - 1, np.uint64))  # (not timed)
+        self._run_steps(0, shear_update, numba.get_num_threads(), timed=False)
         self._pull_history()
         bad = ~np.isfinite(self.f).all(axis=1) & (self.err == codes.ERR_NONE)
         self.err[bad] = codes.ERR_NONFINITE
         self.errval[bad] = self.f[bad].sum(axis=1)
         self._raise_if_error()
+
+    def _run_steps(self, nsteps: int, shear_update: bool, threads: int, timed: bool = True) -> tuple[int, int]:
+        """:func:`.step.run_steps` on this state (``nsteps = 0``: the forces at the current state,
+        snapshot results stored) with ``threads`` workers; returns ``(steps_taken, status)``.
+        ``timed``: count the chunks' cycles for the balancer (not for a recomputation of forces)."""
+        if getattr(self, "_bar", None) is None:
+            self._bar = np.zeros(atomics.BARRIER_WORDS, np.int64)
+            self._outcome = np.zeros(2, np.int64)
+        step.run_steps(nsteps, self._step, self.time, self.options.dt, (0.5 * self._skin) ** 2,
+                       self.x, self.v, self.w, self.f, self.tq, self.x_ref, self.mass, self.inv_mass,
+                       self.inv_inertia, self.ext0, self.extrate, self.ext_t0, self._gravity,
+                       self.pi, self.pj, self.pstore, self.pfn, self.pft, self.pslide, self.pg, *self._chunks,
+                       self.wstore, self.wall_off, self.wall_list, self.wall_body, self.wfn, self.wft, self.wslide,
+                       self._friction, bool(shear_update), self._law, self.options.max_overlap_fraction,
+                       self.err, self.errval, self._chunk_cycles if timed else np.zeros_like(self._chunk_cycles),
+                       int(threads), self._bar, self._outcome)
+        return int(self._outcome[0]), int(self._outcome[1])
 
     def _set_threads(self) -> None:
         numba.set_num_threads(self.threads)
@@ -328,14 +337,7 @@ class NumbaSimulator(Simulator):
                 numba.set_num_threads(threads)
             before = self.save_state()
             started = time.perf_counter()
-            taken, status = step.run_chunk(
-                chunk, self._step, self.options.dt, (0.5 * self._skin) ** 2,
-                self.x, self.v, self.w, self.f, self.tq, self.x_ref, self.mass, self.inv_mass, self.inv_inertia,
-                self.ext0, self.extrate, self.ext_t0, self._gravity,
-                self.pi, self.pj, self.pstore, self.pfn, self.pft, self.pslide, self.pg, *self._chunks,
-                self.wstore, self.wall_off, self.wall_list, self.wall_body, self.wfn, self.wft, self.wslide,
-                self._friction, self._law, self.options.max_overlap_fraction, self.err, self.errval,
-                self._chunk_cycles)
+            taken, status = self._run_steps(chunk, True, threads)
             wall = time.perf_counter() - started
             if governor is not None:
                 governor.record(threads, int(taken), wall)

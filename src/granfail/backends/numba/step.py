@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit, prange
 
 from .branchless import pick
+from .atomics import SPINS_BEFORE_YIELD, barrier, region_gate, reset_barrier
 from .codes import ERR_NONE, ERR_NONFINITE, FLAG_REBUILD, STATUS_DONE, STATUS_ERROR, STATUS_REBUILD
 from .cycles import cycles
 from .pair_lanes import (add_pair, add_row, gather_lane, hold, lane_forces, lane_forces_called, lane_result, put,
@@ -54,134 +55,41 @@ def _start_body(k, f, tq, err, errval, mass, gravity, ext0, extrate, ext_t0, tim
     errval[k] = 0.0
 
 
-@njit(cache=True, parallel=PRANGE_ONLY, error_model="numpy", fastmath={"contract"})
-def compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
-                   pi, pj, pstore, pfn, pft, pslide, pg,
-                   chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
-                   wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
-                   friction, shear_update, law, max_overlap, store, f, tq, err, errval,
-                   kick, hdt, inv_mass, inv_inertia, x_ref, skin_half_sq, chunk_status, chunk_cycles):
-    """Forces and torques on every body, and with ``kick`` the second half-kick of the step.
-
-    The bodies are split into contiguous chunks, one per thread (see :func:`partition`). A chunk
-    owns its bodies and the pairs whose first body it owns. Pairs whose second body lies in a
-    later chunk are computed first, in parallel, into the rows ``pg``; then every chunk, in
-    parallel, starts each of its bodies with gravity and the external force, adds the crossing
-    pairs it receives, walks its own pairs in order (adding each force to both bodies, or a
-    crossing pair's row to its first body), and adds each body's walls last. So every body sums
-    the same terms in the same order as one thread walking all pairs does: results are
-    bit-identical for any thread count. Pairs are computed in lanes (see :data:`BATCH`; chunk t
-    uses the scratch rows ``lanes[t]``, ``cross_blocks[t]`` and ``events[t]``); their history
-    lives in ``pstore``. Per-contact results for snapshots are stored only when ``store``.
-
-    With ``kick``, each chunk ends by flagging its bodies' non-finite forces, adding the second
-    half-kick of velocity Verlet and flagging the bodies whose next drift would leave half the
-    skin (``FLAG_REBUILD``); ``chunk_status[t]`` says whether chunk t has an error
-    (``STATUS_ERROR``), a rebuild flag (``STATUS_REBUILD``) or neither. A chunk's bodies are
-    final once its walk is done (pairs never reach into an earlier chunk, and those reaching
-    into a later one were computed beforehand), so this needs no parallel loop of its own.
-
-    ``chunk_cycles[t]`` gains the cycles chunk t's thread spent on its work (its share of the
-    crossing pairs and its walk; see :mod:`.cycles`), for the balance of the chunks between
-    threads. ``law`` is ``None`` (the SPEC law) or ``(cap_total, limit_fn)``, the contact-law
-    options (see :func:`.contact_law.law_options`).
-    """
-    nchunks = chunk_body.shape[0] - 1
-    if cross_chunk[nchunks] > 0:  # (none with one chunk: no parallel loop started for nothing)
-        for t in prange(nchunks):
-            started = cycles()
-            buf = lanes[t]
-            blk = cross_blocks[t]
-            ev = events[t]
-            e = cross_chunk[t]
-            e_end = cross_chunk[t + 1]
-            while e < e_end:
-                # the crossing pairs, a batch at a time, copied into a block of their own
-                n = min(BATCH, e_end - e)
-                for k in range(n):
-                    p = np.uint64(cross[e + k])
-                    src = pstore[p >> np.uint64(LANE_SHIFT)]
-                    lane = p & np.uint64(LANE_MASK)
-                    for c in range(PAIR_FIELDS):
-                        blk[c * BATCH + k] = src[c * BATCH + lane]
-                    blk[P_OWN * BATCH + k] = 1.0
-                    gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
-                    ev[k] = p
-                lane_forces_called(blk, buf, np.uint64(0), np.uint64(n), friction, shear_update, dt, law)
-                for k in range(n):
-                    p = np.uint64(ev[k])
-                    dst = pstore[p >> np.uint64(LANE_SHIFT)]
-                    lane = p & np.uint64(LANE_MASK)
-                    for c in range(P_XI0, PAIR_FIELDS):
-                        dst[c * BATCH + lane] = blk[c * BATCH + k]
-                    for c in range(PG_WIDTH):
-                        pg[p, c] = buf[(L_GX + c) * BATCH + k]
-                    if store:
-                        store_lane(buf, k, p, pfn, pft, pslide)
-                e += n
-            chunk_cycles[t] += cycles() - started
-    for t in prange(nchunks):
-        started = cycles()
-        b0 = np.uint64(chunk_body[t])
-        b1 = np.uint64(chunk_body[t + 1])
-        buf = lanes[t]
-        ev = events[t]
-        for k in range(b0, b1):
-            _start_body(k, f, tq, err, errval, mass, gravity, ext0, extrate, ext_t0, time)
-            for e in range(cross_off[k], cross_off[k + 1]):  # crossing pairs ending here, in order
-                add_row(k, cross_pair[e], 1, pg, f, tq, err, errval, max_overlap)
-        q = np.uint64(chunk_pair[t])  # unsigned indices: no negative-index wrap-around code
-        q_end = np.uint64(chunk_pair[t + 1])
-        while q < q_end:
-            # the chunk's pairs in block q // BATCH
-            base, row, k0, k1 = block_span(q, q_end)
-            blk = pstore[row]
-            for k in range(k0, k1):
-                p = base + k
-                gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
-            if store:  # (the last step of a call: the lanes' snapshot results are kept)
-                lane_forces_called(blk, buf, k0, k1, friction, shear_update, dt, law)
-            else:
-                lane_forces(blk, buf, k0, k1, friction, shear_update, dt, law, False)
-            nadds = 0
-            for k in range(k0, k1):  # the lanes that add something, without a branch
-                ev[nadds] = k
-                nadds += 1 if buf[L_ADDS * BATCH + k] != 0.0 else 0
-            held = b0  # the body whose force and torque are in acc (when holding)
-            holding = False
-            acc = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-            for m in range(nadds):
-                k = np.uint64(ev[m])
-                p = base + k
-                i = np.uint64(pi[p])
-                j = np.uint64(pj[p])
-                if j >= b1:  # computed ahead (crossing into a later chunk): add its row
-                    if holding:
-                        put(held, acc, f, tq)
-                        holding = False
-                    add_row(i, p, 0, pg, f, tq, err, errval, max_overlap)
-                    continue
-                if not holding or i != held:
-                    if holding:
-                        put(held, acc, f, tq)
-                    held = i
-                    holding = True
-                    acc = hold(i, f, tq)
-                acc = add_pair(i, j, lane_result(buf, k), acc, f, tq, err, errval, max_overlap)
-            if holding:
-                put(held, acc, f, tq)
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _cross_share(t, x, v, w, pi, pj, pstore, pfn, pft, pslide, pg, cross, cross_chunk, lanes, cross_blocks,
+                 events, friction, shear_update, dt, law, store, chunk_cycles):
+    """Chunk t's share of the pairs crossing into a later chunk, computed ahead into their rows
+    ``pg`` (and their history), a batch at a time, copied into a block of their own."""
+    started = cycles()
+    buf = lanes[t]
+    blk = cross_blocks[t]
+    ev = events[t]
+    e = cross_chunk[t]
+    e_end = cross_chunk[t + 1]
+    while e < e_end:
+        n = min(BATCH, e_end - e)
+        for k in range(n):
+            p = np.uint64(cross[e + k])
+            src = pstore[p >> np.uint64(LANE_SHIFT)]
+            lane = p & np.uint64(LANE_MASK)
+            for c in range(PAIR_FIELDS):
+                blk[c * BATCH + k] = src[c * BATCH + lane]
+            blk[P_OWN * BATCH + k] = 1.0
+            gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
+            ev[k] = p
+        lane_forces_called(blk, buf, np.uint64(0), np.uint64(n), friction, shear_update, dt, law)
+        for k in range(n):
+            p = np.uint64(ev[k])
+            dst = pstore[p >> np.uint64(LANE_SHIFT)]
+            lane = p & np.uint64(LANE_MASK)
+            for c in range(P_XI0, PAIR_FIELDS):
+                dst[c * BATCH + lane] = blk[c * BATCH + k]
+            for c in range(PG_WIDTH):
+                pg[p, c] = buf[(L_GX + c) * BATCH + k]
             if store:
-                for k in range(k0, k1):
-                    p = base + k
-                    if np.uint64(pj[p]) < b1:
-                        store_lane(buf, k, p, pfn, pft, pslide)
-            q = base + k1
-        walls_of_chunk(b0, b1, x, v, w, wstore, wall_off, wall_list, wall_body, wfn, wft, wslide, buf,
-                        friction, shear_update, dt, law, max_overlap, store, f, tq, err, errval)
-        if kick:
-            chunk_status[t] = _kick_chunk(b0, b1, x, v, w, f, tq, x_ref, inv_mass, inv_inertia, err, errval,
-                                          dt, hdt, skin_half_sq)
-        chunk_cycles[t] += cycles() - started
+                store_lane(buf, k, p, pfn, pft, pslide)
+        e += n
+    chunk_cycles[t] += cycles() - started
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
@@ -234,60 +142,175 @@ def _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
     return px * px + py * py + pz * pz > skin_half_sq
 
 
+#: Rounds a worker waits at the start of the region for the others before it does all the work
+#: alone (see :func:`.atomics.region_gate`): the pause rounds, then about a thousand time slices
+#: given away.
+GATE_PATIENCE = SPINS_BEFORE_YIELD + 1000
+
+
 @njit(cache=True, parallel=PRANGE_ONLY, error_model="numpy", fastmath={"contract"})
-def run_chunk(nsteps, step0, dt, skin_half_sq,
+def run_steps(nsteps, step0, time_now, dt, skin_half_sq,
               x, v, w, f, tq, x_ref, mass, inv_mass, inv_inertia,
               ext0, extrate, ext_t0, gravity,
               pi, pj, pstore, pfn, pft, pslide, pg,
               chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
               wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
-              friction, law, max_overlap, err, errval, chunk_cycles):
-    """Take up to ``nsteps`` velocity-Verlet steps.
+              friction, shear_update, law, max_overlap, err, errval, chunk_cycles, nworkers, bar, outcome):
+    """Take up to ``nsteps`` velocity-Verlet steps, or with ``nsteps = 0`` compute the forces and
+    torques at the current state (at ``time_now``; no drift, no kick, ``shear_update`` as given,
+    snapshot results stored).
 
-    Returns ``(steps_taken, status)``: ``STATUS_DONE``, ``STATUS_REBUILD`` (the next drift would
-    move a body more than half the skin from its position at the last neighbour-list build; the
-    caller rebuilds and calls again) or ``STATUS_ERROR`` (see ``err``/``errval`` per body).
-    Per-contact results for snapshots are stored at the last step only (see
-    :func:`compute_forces`); a chunk that returns early for a rebuild is followed by another.
-    ``chunk_cycles[t]`` gains the cycles thread chunk t spent on its work in these steps.
+    Sets ``outcome`` to ``(steps_taken, status)``: ``STATUS_DONE``, ``STATUS_REBUILD`` (the next
+    drift would move a body more than half the skin from its position at the last neighbour-list
+    build; the caller rebuilds and calls again) or ``STATUS_ERROR`` (see ``err``/``errval`` per
+    body). Per-contact results for snapshots are stored at the last step only.
+
+    The bodies are split into contiguous chunks (see :func:`.neighbours.partition`). A chunk owns
+    its bodies and the pairs whose first body it owns. The steps run in one parallel region of
+    ``nworkers`` workers (the threads in use, at most the chunks), worker r taking chunks r, r +
+    nworkers, ...; each step has three phases, the workers meeting at a barrier after each
+    (:func:`.atomics.barrier`; none with one worker): the first half-kick and the drift of each
+    chunk's bodies; the pairs crossing into a later chunk, computed ahead into rows ``pg`` (an
+    even share per chunk); each chunk's bodies from scratch (:func:`_walk_chunk`) and the end of
+    their step. Every body sums the same terms in the same order as one thread walking all pairs
+    does: results are bit-identical for any thread count and any number of chunks. One region
+    per call, not several per step: starting one costs more than a barrier (BENCHMARKS.md). If the
+    runtime does not run the workers at the same time, one of them does all the work
+    (:func:`.atomics.region_gate`). ``bar`` is the barrier's scratch (:data:`.atomics.BARRIER_WORDS`).
+
+    ``chunk_cycles[t]`` gains the cycles spent on chunk t's work (its share of the crossing pairs
+    and its walk; see :mod:`.cycles`), for the balance of the chunks between threads. ``law`` is
+    ``None`` (the SPEC law) or ``(cap_total, limit_fn)``, the contact-law options (see
+    :func:`.contact_law.law_options`).
     """
     n = x.shape[0]
     hdt = 0.5 * dt
     nchunks = chunk_body.shape[0] - 1
-    chunk_status = np.zeros(nchunks, np.int64)
-    # The state may come from a rebuild or a restore: check the first drift here; later steps
-    # are checked at the end of each chunk's walk (see compute_forces), in parallel.
-    for k in range(n):
-        if _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
-            return 0, STATUS_REBUILD
+    stepping = nsteps > 0
+    outcome[0] = 0
+    outcome[1] = STATUS_DONE
+    if stepping:
+        # The state may come from a rebuild or a restore: check the first drift here; later steps
+        # are checked at the end of each chunk's walk, in parallel.
+        for k in range(n):
+            if _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
+                outcome[1] = STATUS_REBUILD
+                return
     # The first half-kick and the drift over flat component arrays, the inverse mass and inertia
-    # repeated per component: one loop over 3n numbers vectorises (a loop over bodies with one
-    # over their three components does not). The same operations on the same numbers.
-    xf, vf, wf, ff, tqf = x.reshape(-1), v.reshape(-1), w.reshape(-1), f.reshape(-1), tq.reshape(-1)
+    # repeated per component: one loop over 3 numbers a body vectorises (a loop over bodies with
+    # one over their three components does not). The same operations on the same numbers.
     im3 = np.empty(3 * n)
     ii3 = np.empty(3 * n)
     for k in range(n):
         for c in range(3):
             im3[3 * k + c] = inv_mass[k]
             ii3[3 * k + c] = inv_inertia[k]
-    for s in range(nsteps):
-        for e in prange(3 * n):
-            vf[e] += hdt * ff[e] * im3[e]
-            wf[e] += hdt * tqf[e] * ii3[e]
-            xf[e] += dt * vf[e]
-        time = (step0 + s + 1) * dt
-        # (the flags passed as expressions, not literals: a literal True would type as another
-        # signature than the Python caller's bool and compile the whole step a second time)
-        compute_forces(x, v, w, mass, ext0, extrate, ext_t0, gravity, time, dt,
-                       pi, pj, pstore, pfn, pft, pslide, pg,
-                       chunk_body, chunk_pair, cross, cross_off, cross_pair, cross_chunk, lanes, cross_blocks, events,
-                       wstore, wall_off, wall_list, wall_body, wfn, wft, wslide,
-                       friction, nsteps > 0, law, max_overlap, s == nsteps - 1, f, tq, err, errval,
-                       nsteps > 0, hdt, inv_mass, inv_inertia, x_ref, skin_half_sq, chunk_status, chunk_cycles)
-        # (the bodies flagged for a rebuild keep FLAG_REBUILD in err until the next step starts them)
-        status = STATUS_DONE
-        for t in range(nchunks):
-            status = max(status, chunk_status[t])
-        if status != STATUS_DONE:
-            return s + 1, status
-    return nsteps, STATUS_DONE
+    chunk_status = np.zeros(nchunks, np.int64)
+    rounds = nsteps if stepping else 1
+    crossing = cross_chunk[nchunks] > 0
+    workers = max(1, min(nworkers, nchunks))
+    reset_barrier(bar)
+    for r in prange(workers):
+        # Numba marks the arrays this loop's body receives as not aliasing each other when its
+        # alias analysis finds no two local arrays that may alias, and that lets LLVM vectorise
+        # the lane loops freely (6-7 % of a one-thread step). So: the flat views of the drift
+        # are made here from the bodies' arrays (views of an argument do not count), not passed
+        # in beside them; and the walk is written out here, not an inlined function, whose 30-odd
+        # arguments would have to come in tuples (Python passes more than 30 as a tuple, which
+        # numba cannot inline, and the arrays unpacked from a tuple count as aliases).
+        xf, vf, wf, ff, tqf = x.reshape(-1), v.reshape(-1), w.reshape(-1), f.reshape(-1), tq.reshape(-1)
+        team = region_gate(bar, r, workers, GATE_PATIENCE)
+        if team == 0:  # (another worker does it all)
+            continue
+        me = r if team > 1 else 0
+        for s in range(rounds):
+            if stepping:
+                for t in range(me, nchunks, team):
+                    for e in range(np.uint64(3 * chunk_body[t]), np.uint64(3 * chunk_body[t + 1])):
+                        vf[e] += hdt * ff[e] * im3[e]
+                        wf[e] += hdt * tqf[e] * ii3[e]
+                        xf[e] += dt * vf[e]
+                barrier(bar, team)
+            time = (step0 + s + 1) * dt if stepping else time_now
+            store = s == rounds - 1
+            if crossing:
+                for t in range(me, nchunks, team):
+                    _cross_share(t, x, v, w, pi, pj, pstore, pfn, pft, pslide, pg, cross, cross_chunk, lanes,
+                                 cross_blocks, events, friction, shear_update, dt, law, store, chunk_cycles)
+                barrier(bar, team)
+            for t in range(me, nchunks, team):
+                # chunk t's bodies from scratch: gravity and the external force, the crossing pairs
+                # it receives, its own pairs in order (adding each force to both bodies, or a
+                # crossing pair's row to its first body), each body's walls last, and the end of
+                # their step (inline here, not a function: see the note above the loop)
+                started = cycles()
+                b0 = np.uint64(chunk_body[t])
+                b1 = np.uint64(chunk_body[t + 1])
+                buf = lanes[t]
+                ev = events[t]
+                for k in range(b0, b1):
+                    _start_body(k, f, tq, err, errval, mass, gravity, ext0, extrate, ext_t0, time)
+                    for e in range(cross_off[k], cross_off[k + 1]):  # crossing pairs ending here, in order
+                        add_row(k, cross_pair[e], 1, pg, f, tq, err, errval, max_overlap)
+                q = np.uint64(chunk_pair[t])  # unsigned indices: no negative-index wrap-around code
+                q_end = np.uint64(chunk_pair[t + 1])
+                while q < q_end:
+                    # the chunk's pairs in block q // BATCH
+                    base, row, k0, k1 = block_span(q, q_end)
+                    blk = pstore[row]
+                    for k in range(k0, k1):
+                        p = base + k
+                        gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
+                    if store:  # (the last step of a call: the lanes' snapshot results are kept)
+                        lane_forces_called(blk, buf, k0, k1, friction, shear_update, dt, law)
+                    else:
+                        lane_forces(blk, buf, k0, k1, friction, shear_update, dt, law, False)
+                    nadds = 0
+                    for k in range(k0, k1):  # the lanes that add something, without a branch
+                        ev[nadds] = k
+                        nadds += 1 if buf[L_ADDS * BATCH + k] != 0.0 else 0
+                    held = b0  # the body whose force and torque are in acc (when holding)
+                    holding = False
+                    acc = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                    for m in range(nadds):
+                        k = np.uint64(ev[m])
+                        p = base + k
+                        i = np.uint64(pi[p])
+                        j = np.uint64(pj[p])
+                        if j >= b1:  # computed ahead (crossing into a later chunk): add its row
+                            if holding:
+                                put(held, acc, f, tq)
+                                holding = False
+                            add_row(i, p, 0, pg, f, tq, err, errval, max_overlap)
+                            continue
+                        if not holding or i != held:
+                            if holding:
+                                put(held, acc, f, tq)
+                            held = i
+                            holding = True
+                            acc = hold(i, f, tq)
+                        acc = add_pair(i, j, lane_result(buf, k), acc, f, tq, err, errval, max_overlap)
+                    if holding:
+                        put(held, acc, f, tq)
+                    if store:
+                        for k in range(k0, k1):
+                            p = base + k
+                            if np.uint64(pj[p]) < b1:
+                                store_lane(buf, k, p, pfn, pft, pslide)
+                    q = base + k1
+                walls_of_chunk(b0, b1, x, v, w, wstore, wall_off, wall_list, wall_body, wfn, wft, wslide, buf,
+                               friction, shear_update, dt, law, max_overlap, store, f, tq, err, errval)
+                if stepping:
+                    chunk_status[t] = _kick_chunk(b0, b1, x, v, w, f, tq, x_ref, inv_mass, inv_inertia, err, errval,
+                                                  dt, hdt, skin_half_sq)
+                chunk_cycles[t] += cycles() - started
+            barrier(bar, team)
+            # (the bodies flagged for a rebuild keep FLAG_REBUILD in err until the next step starts them)
+            status = STATUS_DONE
+            for t in range(nchunks):
+                status = max(status, chunk_status[t])
+            if me == 0:
+                outcome[0] = s + 1 if stepping else 0
+                outcome[1] = status
+            if status != STATUS_DONE:
+                break
