@@ -64,6 +64,14 @@ def hold(k, f, tq):
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def switch_held(change, fresh, acc):
+    """``fresh`` (a body's force and torque just read, see :func:`hold`) where ``change``, else
+    ``acc``: selects, not a branch."""
+    return (pick(change, fresh[0], acc[0]), pick(change, fresh[1], acc[1]), pick(change, fresh[2], acc[2]),
+            pick(change, fresh[3], acc[3]), pick(change, fresh[4], acc[4]), pick(change, fresh[5], acc[5]))
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def put(k, acc, f, tq):
     """Store what :func:`hold` took from body k."""
     f[k, 0] = acc[0]

@@ -26,7 +26,7 @@ from .atomics import SPINS_BEFORE_YIELD, barrier, region_gate, reset_barrier
 from .codes import ERR_NONE, ERR_NONFINITE, FLAG_REBUILD, STATUS_DONE, STATUS_ERROR, STATUS_REBUILD
 from .cycles import cycles
 from .pair_lanes import (add_pair, add_row, gather_lane, hold, lane_forces, lane_forces_called, lane_result, put,
-                         store_lane)
+                         store_lane, switch_held)
 from .stores import BATCH, L_ADDS, L_GX, LANE_MASK, LANE_SHIFT, P_OWN, P_XI0, PAIR_FIELDS, PG_WIDTH, block_span
 from .wall_lanes import walls_of_chunk
 
@@ -269,28 +269,24 @@ def run_steps(nsteps, step0, time_now, dt, skin_half_sq,
                     for k in range(k0, k1):  # the lanes that add something, without a branch
                         ev[nadds] = k
                         nadds += 1 if buf[L_ADDS * BATCH + k] != 0.0 else 0
-                    held = b0  # the body whose force and torque are in acc (when holding)
-                    holding = False
-                    acc = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                    # the body whose force and torque are summed in acc: its pairs are consecutive
+                    held = np.uint64(pi[base + np.uint64(ev[0])]) if nadds else b0
+                    acc = hold(held, f, tq)
                     for m in range(nadds):
                         k = np.uint64(ev[m])
                         p = base + k
                         i = np.uint64(pi[p])
                         j = np.uint64(pj[p])
+                        put(held, acc, f, tq)  # (written back each lane: a select, not a branch, takes the next body)
                         if j >= b1:  # computed ahead (crossing into a later chunk): add its row
-                            if holding:
-                                put(held, acc, f, tq)
-                                holding = False
                             add_row(i, p, 0, pg, f, tq, err, errval, max_overlap)
-                            continue
-                        if not holding or i != held:
-                            if holding:
-                                put(held, acc, f, tq)
                             held = i
-                            holding = True
                             acc = hold(i, f, tq)
+                            continue
+                        acc = switch_held(i != held, hold(i, f, tq), acc)
+                        held = i
                         acc = add_pair(i, j, lane_result(buf, k), acc, f, tq, err, errval, max_overlap)
-                    if holding:
+                    if nadds:
                         put(held, acc, f, tq)
                     if store:
                         for k in range(k0, k1):
