@@ -1,6 +1,6 @@
-"""numba's threading layer: GNU OpenMP asked for in time, and a warning when it was asked too late
-(backends/numba/threading_layer.py). Each case runs in a fresh process: numba picks its layer
-once per process, and this one has picked it already."""
+"""numba's threading layer: GNU OpenMP asked for in time, and another layer chosen before that
+runs the step as well (backends/numba/threading_layer.py). Each case runs in a fresh process:
+numba picks its layer once per process, and this one has picked it already."""
 
 from __future__ import annotations
 
@@ -28,8 +28,8 @@ def made(threads):
     scene = s.with_bodies(scenes.lattice_beads(s, g, 0.04))
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always")
-        Simulator.create("numba", scene, dt=1.5e-5, threads=threads)
-    return [str(w.message) for w in seen if issubclass(w.category, RuntimeWarning)]
+        sim = Simulator.create("numba", scene, dt=1.5e-5, threads=threads, thread_fallback=False)
+    return sim, [str(w.message) for w in seen if issubclass(w.category, RuntimeWarning)]
 """
 
 
@@ -41,19 +41,20 @@ def _run(body: str) -> dict:
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
-def test_a_layer_chosen_before_the_backend_was_imported_is_warned_about_with_its_name_and_the_fix():
+def test_a_layer_chosen_before_the_backend_was_imported_runs_two_threads_to_the_same_bits():
+    """The step's one parallel region runs on any layer (its barrier is its own): no warning,
+    two threads in use, and the state of one thread."""
     out = _run("""
         import numba
         numba.config.THREADING_LAYER = "workqueue"   # what the user's code ran on first
         users_own_parallel_code(np.zeros(4))
-        two, one = made(2), made(1)
-        print(json.dumps({"layer": numba.threading_layer(), "two": two, "one": one}))
+        (two, warned), (one, _) = made(2), made(1)
+        for sim in (two, one):
+            sim.step(600)
+        print(json.dumps({"layer": numba.threading_layer(), "warned": warned, "threads": two.threads_in_use,
+                          "same": bool(np.array_equal(two.x, one.x) and np.array_equal(two.w, one.w))}))
     """)
-    assert out["layer"] == "workqueue"
-    assert len(out["two"]) == 1, out
-    message = out["two"][0]
-    assert "'workqueue'" in message and "'omp'" in message and "NUMBA_THREADING_LAYER=omp" in message
-    assert out["one"] == []  # one thread runs alike on every layer
+    assert out == {"layer": "workqueue", "warned": [], "threads": 2, "same": True}
 
 
 def test_the_backend_imported_first_gets_openmp_and_no_warning_even_after_other_parallel_code():
@@ -61,7 +62,7 @@ def test_the_backend_imported_first_gets_openmp_and_no_warning_even_after_other_
         import numba
         import granfail.backends.numba  # noqa: F401
         users_own_parallel_code(np.zeros(4))
-        two = made(2)
+        _, two = made(2)
         try:
             from numba.np.ufunc import omppool  # noqa: F401
             has_omp = True

@@ -201,7 +201,7 @@ def split_at(pi, pj, n, chunk_body, first=None):
     the pairs whose second body lies in a later chunk (chunk t's are
     ``cross[cross_chunk[t]:cross_chunk[t+1]]``, an even share), and body k receives
     ``cross_pair[cross_off[k]:cross_off[k+1]]`` (in pair order); ``lanes``, ``cross_blocks``
-    and ``events`` are each chunk's scratch rows for :func:`compute_forces`. Mark the crossing
+    and ``events`` are each chunk's scratch rows for :func:`.step.run_steps`. Mark the crossing
     pairs in the pair store with :func:`mark_own_pairs`.
     """
     chunk_body = np.asarray(chunk_body, np.int64)

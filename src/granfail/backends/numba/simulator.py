@@ -19,7 +19,6 @@ from . import atomics, codes, neighbours, step, stores, wall_lanes
 from .skin_tuner import SkinTuner
 from .thread_balance import ChunkBalancer
 from .thread_governor import ThreadGovernor
-from .threading_layer import warn_if_not_preferred
 
 _ERROR_NAMES = {codes.ERR_NONFINITE: "force (non-finite)", codes.ERR_OVERLAP: "overlap",
                 codes.ERR_COINCIDENT: "coincident centres", codes.ERR_THROUGH_WALL: "position (through a wall)"}
@@ -59,7 +58,6 @@ class NumbaSimulator(Simulator):
             self.set_external_force(force, _recompute=False)
         self._rebuild()
         self._forces(shear_update=False)
-        warn_if_not_preferred(self.threads)
 
     # -------------------------------------------------------------------------- construction
     def _build_tables(self, scene: Scene) -> None:

@@ -6,7 +6,7 @@ LAMMPS/LIGGGHTS ``nve/sphere`` order).
 Parallelism: the bodies are split into one contiguous chunk per thread (see
 :func:`.neighbours.partition`); each chunk walks its own pairs in order and adds each force to
 both bodies as it goes, and the few pairs that cross into a later chunk are computed beforehand
-into rows that their second body adds at the right place (see :func:`compute_forces`). No two
+into rows that their second body adds at the right place (see :func:`run_steps`). No two
 threads write the same memory, and every body sums the same terms in the same order whatever the
 number of threads, so results are bit-identical for any thread count.
 

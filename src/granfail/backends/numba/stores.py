@@ -32,7 +32,7 @@ PG_WIDTH = 9
 #: than the arithmetic saved, and was no faster than scalar code.
 BATCH = 64
 # fields of a block (persistent): pair constants (set at each neighbour-list build), whether the
-# pair is computed in its chunk's walk (0 for pairs computed ahead, see compute_forces), history
+# pair is computed in its chunk's walk (0 for pairs computed ahead, see step.run_steps), history
 P_RADSUM, P_REFF, P_MEFF, P_C0, P_C1, P_C2, P_C3, P_MU, P_RI, P_RJ, P_INV_RMIN, P_OWN = range(12)
 P_XI0, P_XI1, P_XI2, P_DELTA = 12, 13, 14, 15
 PAIR_FIELDS = 16
@@ -80,7 +80,7 @@ def blocks_for(nentries):
 
 @njit(cache=True, error_model="numpy")
 def pair_store(pi, pj, rad, mass, mat, coef, mu, pxi, pdelta):
-    """The pair store of :func:`compute_forces`: per block of ``BATCH`` pairs, field by field,
+    """The pair store of :func:`.step.run_steps`: per block of ``BATCH`` pairs, field by field,
     each pair's constants (``R*``, ``m*``, the four pair-table coefficients ``coef[mat_i,
     mat_j]``, ``mu``, ``r_i + r_j``, ``r_i``, ``r_j``, ``1 / min(r_i, r_j)``), its history
     ``pxi`` and overlap ``pdelta``, and every pair marked as computed in its chunk's walk.
@@ -151,7 +151,7 @@ def unpack_history(pstore, npairs):
 
 def pack_walls(wall_off, wall_list, rad, mass, mat, wall_type, wall_p, wall_n, wall_r, wall_mat, coef, mu,
                wxi, wdelta):
-    """The wall store of :func:`compute_forces` for the wall list ``wall_off``/``wall_list``
+    """The wall store of :func:`.step.run_steps` for the wall list ``wall_off``/``wall_list``
     (see :func:`build_wall_list`), and the body of each entry."""
     body = np.repeat(np.arange(rad.shape[0]), np.diff(wall_off)).astype(np.int64)
     wall = wall_list

@@ -1,11 +1,12 @@
 """Fall back from several threads to one when the machine is busy, and come back when it is not.
 
-GNU OpenMP threads spin while they wait for each other. When other processes keep the cores
-busy, a thread of ours that waits loses its time slice to a spinning partner, and a step of the
-2,400-bead column with two threads ran 100 times slower than with one (BENCHMARKS.md, "threads
-on a busy machine"). Asking OpenMP not to spin (``OMP_WAIT_POLICY=PASSIVE``) removes the cliff
-but takes most of the gain of the second thread on a quiet machine, since every parallel region
-then waits for a sleeping thread to wake.
+Threads that wait for each other spin. When other processes keep the cores busy, a thread of
+ours that waits loses its time slice to a spinning partner: with GNU OpenMP's waits, a step of
+the 2,400-bead column with two threads ran 100 times slower than with one (BENCHMARKS.md,
+"threads on a busy machine"); with the step's own barrier (:mod:`.atomics`: it spins, then
+yields its time slice) still 2.4-2.8 times slower. Asking OpenMP not to spin
+(``OMP_WAIT_POLICY=PASSIVE``) removed the cliff but took most of the gain of the second thread
+on a quiet machine, since every parallel region then waited for a sleeping thread to wake.
 
 So the engine keeps spinning threads and measures instead: the :class:`ThreadGovernor` times
 every chunk of steps, and now and then runs a short chunk with the other thread count. The
@@ -23,7 +24,7 @@ from typing import Callable
 
 #: Steps of a probe chunk: long enough to time (a step of the 2,500-bead column takes 0.1-0.7 ms), short
 #: enough that a probe with spinning threads on a busy machine costs well under a second (each
-#: of a step's parallel regions can wait a scheduler time slice there, milliseconds).
+#: of a step's barriers can wait a scheduler time slice there, milliseconds).
 PROBE_STEPS = 4
 #: The first chunk (untimed: first touches of the engine's scratch memory).
 WARMUP_STEPS = 1
