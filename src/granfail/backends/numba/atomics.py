@@ -49,14 +49,17 @@ def _element_pointer(context, builder, arrty, arr, idx, idxty):
     return cgutils.get_item_pointer(context, builder, arrty, ary, [index], wraparound=False)
 
 
-def _int64_array(arr):
-    return isinstance(arr, types.Array) and arr.dtype == types.int64 and arr.ndim == 1 and arr.layout == "C"
+def _int64_element(arr, *integers):
+    """Do the types fit an operation on an element of a C-contiguous 1-d int64 array (the array,
+    then the index and any values, all integers)?"""
+    return (isinstance(arr, types.Array) and arr.dtype == types.int64 and arr.ndim == 1 and arr.layout == "C"
+            and all(isinstance(t, types.Integer) for t in integers))
 
 
 @intrinsic
 def atomic_add(typingctx, arr, idx, value):
     """``arr[idx] += value`` atomically; returns the value before the addition."""
-    if not (_int64_array(arr) and isinstance(idx, types.Integer) and isinstance(value, types.Integer)):
+    if not _int64_element(arr, idx, value):
         return None
     sig = types.int64(arr, idx, value)
 
@@ -71,7 +74,7 @@ def atomic_add(typingctx, arr, idx, value):
 @intrinsic
 def atomic_load(typingctx, arr, idx):
     """``arr[idx]``, read atomically."""
-    if not (_int64_array(arr) and isinstance(idx, types.Integer)):
+    if not _int64_element(arr, idx):
         return None
     sig = types.int64(arr, idx)
 
@@ -85,7 +88,7 @@ def atomic_load(typingctx, arr, idx):
 @intrinsic
 def atomic_store(typingctx, arr, idx, value):
     """``arr[idx] = value``, written atomically."""
-    if not (_int64_array(arr) and isinstance(idx, types.Integer) and isinstance(value, types.Integer)):
+    if not _int64_element(arr, idx, value):
         return None
     sig = types.none(arr, idx, value)
 
@@ -101,8 +104,7 @@ def atomic_store(typingctx, arr, idx, value):
 @intrinsic
 def atomic_cas(typingctx, arr, idx, expected, value):
     """If ``arr[idx] == expected``, set it to ``value``, atomically; returns whether it did."""
-    if not (_int64_array(arr) and isinstance(idx, types.Integer) and isinstance(expected, types.Integer)
-            and isinstance(value, types.Integer)):
+    if not _int64_element(arr, idx, expected, value):
         return None
     sig = types.boolean(arr, idx, expected, value)
 
