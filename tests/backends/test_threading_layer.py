@@ -33,8 +33,8 @@ def made(threads):
 """
 
 
-def _run(body: str) -> dict:
-    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_THREADING_LAYER")}
+def _run(body: str, **extra_env: str) -> dict:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_THREADING_LAYER")} | extra_env
     res = subprocess.run([sys.executable, "-c", _SCENE + textwrap.dedent(body)], capture_output=True, text=True,
                          env=env, timeout=600)
     assert res.returncode == 0, res.stderr[-3000:]
@@ -73,3 +73,21 @@ def test_the_backend_imported_first_gets_openmp_and_no_warning_even_after_other_
     if not out["has_omp"]:
         pytest.skip("numba has no GNU OpenMP layer on this machine")
     assert out == {"layer": "omp", "two": [], "has_omp": True}
+
+
+def test_a_region_given_fewer_threads_than_asked_is_run_by_one_worker_to_the_same_state():
+    """OpenMP may give a parallel region fewer threads than asked (here OMP_THREAD_LIMIT=1) and run
+    its iterations one after the other: the worker left waiting at the region's gate does all the
+    chunks (backends/numba/atomics.py, region_gate) instead of waiting forever at a barrier."""
+    out = _run("""
+        import numba
+        import granfail.backends.numba  # noqa: F401
+        (two, _), (one, _) = made(2), made(1)
+        for sim in (two, one):
+            sim.step(300)
+        print(json.dumps({"layer": numba.threading_layer(), "chunks": int(two._chunks[0].shape[0] - 1),
+                          "same": bool(np.array_equal(two.x, one.x) and np.array_equal(two.w, one.w))}))
+    """, OMP_THREAD_LIMIT="1")
+    if out["layer"] != "omp":
+        pytest.skip("numba has no GNU OpenMP layer on this machine")
+    assert out == {"layer": "omp", "chunks": 2, "same": True}
