@@ -20,7 +20,7 @@ from .stores import (BATCH, L_ADDS, L_CRI, L_CRJ, L_DX, L_DY, L_DZ, L_FNX, L_FNY
                      P_OWN, P_RADSUM, P_REFF, P_RI, P_RJ, P_XI0, P_XI1, P_XI2)
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
 def add_pair(i, j, res, acc, f, tq, err, errval, max_overlap):
     """Add the result ``res`` of the pair (i, j) (lane results, see :func:`lane_forces`) to body j and
     to ``acc``, body i's force and torque held in registers (see :func:`hold`); flag an
@@ -42,7 +42,7 @@ def add_pair(i, j, res, acc, f, tq, err, errval, max_overlap):
             acc[3] + -cri * tor1, acc[4] + -cri * tor2, acc[5] + -cri * tor3)
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
 def lane_result(buf, k):
     """What lane k (unsigned) adds to its bodies, for :func:`add_pair`. The offsets are unsigned
     too: a signed sum (an int constant plus an unsigned lane) is an index numba guards against
@@ -55,7 +55,7 @@ def lane_result(buf, k):
             buf[np.uint64(L_RATIO * BATCH) + k])
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
 def hold(k, f, tq):
     """Body k's force and torque, to be summed in registers while its pairs are walked (its
     pairs are consecutive and nothing else adds to it meanwhile: the same sums in the same order
@@ -63,7 +63,7 @@ def hold(k, f, tq):
     return f[k, 0], f[k, 1], f[k, 2], tq[k, 0], tq[k, 1], tq[k, 2]
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
 def switch_held(change, fresh, acc):
     """``fresh`` (a body's force and torque just read, see :func:`hold`) where ``change``, else
     ``acc``: selects, not a branch."""
@@ -71,7 +71,7 @@ def switch_held(change, fresh, acc):
             pick(change, fresh[3], acc[3]), pick(change, fresh[4], acc[4]), pick(change, fresh[5], acc[5]))
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
 def put(k, acc, f, tq):
     """Store what :func:`hold` took from body k."""
     f[k, 0] = acc[0]
@@ -83,7 +83,7 @@ def put(k, acc, f, tq):
 
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
 def add_row(k, p, side, pg, f, tq, err, errval, max_overlap):
     """Add the stored result of a chunk-crossing pair p to body k (``side`` 0: k is i, 1: k is j)."""
     ratio = pg[p, 8]  # overlap / smaller radius; 0 when apart, inf for coincident centres
@@ -113,7 +113,7 @@ def add_row(k, p, side, pg, f, tq, err, errval, max_overlap):
 
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
 def gather_lane(buf, k, i, j, x, v, w):
     """Inputs of the pair (i, j) in lane k: centre offset, relative velocity, both spins."""
     buf[L_DX * BATCH + k] = x[i, 0] - x[j, 0]
@@ -250,7 +250,7 @@ def _lane_forces_loop(blk, buf, k0, k1, friction, shear_update, dt, cap_total, l
         buf[L_ADDS * BATCH + k] = pick(live | coincident | (not own), 1.0, 0.0)
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
 def store_lane(buf, k, p, pfn, pft, pslide):
     """Snapshot results of lane k for pair p."""
     pfn[p, 0] = buf[L_FNX * BATCH + k]

@@ -12,6 +12,14 @@ number of threads, so results are bit-identical for any thread count.
 
 Numba's cache checks only the file of a cached function, not the files its inlined callees come
 from: :mod:`granfail.backends.numba` clears this package's cache when any of its sources changes.
+
+Two ways of inlining. The lane loops and the contact law are inlined by numba
+(``inline="always"``): their code is copied into each caller, so a constant argument prunes
+their branches before LLVM vectorises them. The small scalar helpers here and in
+:mod:`.pair_lanes` are compiled once and inlined by LLVM (``forceinline=True``). They carry
+``_nrt=False`` because a plain jitted function counts references on every array it hands to a
+callee, and those counts, per body and per lane, made a step 1.3-1.7x slower. They allocate
+nothing. This cut about 6 s of cold JIT at the same speed (docs/engine.md).
 """
 
 from __future__ import annotations
@@ -37,7 +45,7 @@ PRANGE_ONLY = {"prange": True, "fusion": False, "comprehension": False, "reducti
                "setitem": False, "numpy": False, "stencil": False}
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
 def _start_body(k, f, tq, err, errval, mass, gravity, ext0, extrate, ext_t0, time):
     """Gravity and the external force on body k; no torque and no error yet."""
     f[k, 0] = mass[k] * gravity[0]
@@ -92,7 +100,7 @@ def _cross_share(t, x, v, w, pi, pj, pstore, pfn, pft, pslide, pg, cross, cross_
     chunk_cycles[t] += cycles() - started
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
 def _kick_chunk(b0, b1, x, v, w, f, tq, x_ref, inv_mass, inv_inertia, err, errval, dt, hdt, skin_half_sq):
     """The end of a chunk's step once its bodies' forces are final: the second half-kick, the
     bodies whose next drift would leave half the skin flagged ``FLAG_REBUILD``, and non-finite
@@ -124,7 +132,7 @@ def _kick_chunk(b0, b1, x, v, w, f, tq, x_ref, inv_mass, inv_inertia, err, errva
     return STATUS_REBUILD if flagged else STATUS_DONE
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
 def _flag_nonfinite(k, f, err, errval):
     """Flag body k if its total force is not finite (and it has no other error)."""
     if err[k] == ERR_NONE and not (math.isfinite(f[k, 0]) and math.isfinite(f[k, 1]) and math.isfinite(f[k, 2])):
@@ -132,7 +140,7 @@ def _flag_nonfinite(k, f, err, errval):
         errval[k] = f[k, 0] + f[k, 1] + f[k, 2]
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
 def _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
     """Would the next drift take body k more than half the skin from its position at the last
     neighbour-list build?"""

@@ -49,7 +49,7 @@ LANE_MASK = BATCH - 1
 LANE_SHIFT = 6  # log2(BATCH)
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
 def block_span(q, q_end):
     """For a walk over entries ``q:q_end`` of a store: the first entry of the block holding q,
     that block's row, and the lanes ``k0:k1`` of it the walk covers."""
