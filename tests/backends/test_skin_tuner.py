@@ -128,8 +128,9 @@ def test_a_body_outrunning_a_narrowed_list_widens_it_back():
     sim._skin = sim._skin_tuner.min_skin  # as the tuner leaves a packing at rest
     sim._rebuild()
     sim.step(3)
-    # doubled until half of it holds a step's 0.15 mm (0.02 R -> 0.16 R), at most to 0.2 R
-    assert 2 * 0.15e-3 < sim._skin <= 0.2 * R and sim._skin < 2 * 2 * 0.15e-3 and sim.step_count == 3
+    # doubled from the floor until half of it holds a step's 0.15 mm: 0.02 -> 0.04 -> 0.08 -> 0.16 R
+    assert sim._skin == pytest.approx(8 * sim._skin_tuner.min_skin) and sim.step_count == 3
+    assert 0.5 * sim._skin > 0.15e-3 > 0.25 * sim._skin
     # the blow-up guard is the fixed default's: faster than half of 0.2 R a step still stops
     with pytest.raises(NumericalBlowUpError, match="half the neighbour skin"):
         with warnings.catch_warnings():

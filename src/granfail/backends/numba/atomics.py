@@ -43,10 +43,17 @@ GATE_OPEN = 1  # every worker joined: all work together
 GATE_SOLO = 2
 
 
-def _element_pointer(context, builder, arrty, arr, idx, idxty):
-    ary = context.make_array(arrty)(context, builder, arr)
-    index = context.cast(builder, idx, idxty, types.intp)
+def _element_pointer(context, builder, signature, args):
+    """Pointer to ``arr[idx]``, the intrinsic's first two arguments."""
+    arrty, idxty = signature.args[0], signature.args[1]
+    ary = context.make_array(arrty)(context, builder, args[0])
+    index = context.cast(builder, args[1], idxty, types.intp)
     return cgutils.get_item_pointer(context, builder, arrty, ary, [index], wraparound=False)
+
+
+def _int64_arg(context, builder, signature, args, k):
+    """The intrinsic's argument k as an int64."""
+    return context.cast(builder, args[k], signature.args[k], types.int64)
 
 
 def _int64_element(arr, *integers):
@@ -64,8 +71,8 @@ def atomic_add(typingctx, arr, idx, value):
     sig = types.int64(arr, idx, value)
 
     def codegen(context, builder, signature, args):
-        ptr = _element_pointer(context, builder, signature.args[0], args[0], args[1], signature.args[1])
-        val = context.cast(builder, args[2], signature.args[2], types.int64)
+        ptr = _element_pointer(context, builder, signature, args)
+        val = _int64_arg(context, builder, signature, args, 2)
         return builder.atomic_rmw("add", ptr, val, "seq_cst")
 
     return sig, codegen
@@ -79,7 +86,7 @@ def atomic_load(typingctx, arr, idx):
     sig = types.int64(arr, idx)
 
     def codegen(context, builder, signature, args):
-        ptr = _element_pointer(context, builder, signature.args[0], args[0], args[1], signature.args[1])
+        ptr = _element_pointer(context, builder, signature, args)
         return builder.load_atomic(ptr, "seq_cst", 8)
 
     return sig, codegen
@@ -93,8 +100,8 @@ def atomic_store(typingctx, arr, idx, value):
     sig = types.none(arr, idx, value)
 
     def codegen(context, builder, signature, args):
-        ptr = _element_pointer(context, builder, signature.args[0], args[0], args[1], signature.args[1])
-        val = context.cast(builder, args[2], signature.args[2], types.int64)
+        ptr = _element_pointer(context, builder, signature, args)
+        val = _int64_arg(context, builder, signature, args, 2)
         builder.store_atomic(val, ptr, "seq_cst", 8)
         return context.get_dummy_value()
 
@@ -109,9 +116,9 @@ def atomic_cas(typingctx, arr, idx, expected, value):
     sig = types.boolean(arr, idx, expected, value)
 
     def codegen(context, builder, signature, args):
-        ptr = _element_pointer(context, builder, signature.args[0], args[0], args[1], signature.args[1])
-        old = context.cast(builder, args[2], signature.args[2], types.int64)
-        new = context.cast(builder, args[3], signature.args[3], types.int64)
+        ptr = _element_pointer(context, builder, signature, args)
+        old = _int64_arg(context, builder, signature, args, 2)
+        new = _int64_arg(context, builder, signature, args, 3)
         pair = builder.cmpxchg(ptr, old, new, "seq_cst", "seq_cst")
         return builder.extract_value(pair, 1)
 

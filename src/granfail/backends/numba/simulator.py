@@ -53,6 +53,9 @@ class NumbaSimulator(Simulator):
         self._setup_walls()
         self._gravity = np.array(scene.gravity, dtype=float)
         self._step = 0
+        # scratch of the step kernel's call: its barrier's words and its (steps taken, status)
+        self._bar = np.zeros(atomics.BARRIER_WORDS, np.int64)
+        self._outcome = np.zeros(2, np.int64)
         self._init_bodies(scene.bodies)
         for force in scene.external_forces:
             self.set_external_force(force, _recompute=False)
@@ -251,7 +254,7 @@ class NumbaSimulator(Simulator):
     def _forces(self, shear_update: bool) -> None:
         """Recompute forces at the current state (after creation or a change of bodies)."""
         self._set_threads()
-        self._run_steps(0, shear_update, numba.get_num_threads(), timed=False)
+        self._run_steps(0, shear_update, self.threads, timed=False)
         self._pull_history()
         bad = ~np.isfinite(self.f).all(axis=1) & (self.err == codes.ERR_NONE)
         self.err[bad] = codes.ERR_NONFINITE
@@ -262,9 +265,6 @@ class NumbaSimulator(Simulator):
         """:func:`.step.run_steps` on this state (``nsteps = 0``: the forces at the current state,
         snapshot results stored) with ``threads`` workers; returns ``(steps_taken, status)``.
         ``timed``: count the chunks' cycles for the balancer (not for a recomputation of forces)."""
-        if getattr(self, "_bar", None) is None:
-            self._bar = np.zeros(atomics.BARRIER_WORDS, np.int64)
-            self._outcome = np.zeros(2, np.int64)
         step.run_steps(nsteps, self._step, self.time, self.options.dt, (0.5 * self._skin) ** 2,
                        self.x, self.v, self.w, self.f, self.tq, self.x_ref, self.mass, self.inv_mass,
                        self.inv_inertia, self.ext0, self.extrate, self.ext_t0, self._gravity,

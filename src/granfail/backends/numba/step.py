@@ -29,8 +29,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .branchless import pick
 from .atomics import SPINS_BEFORE_YIELD, barrier, region_gate, reset_barrier
+from .branchless import pick
 from .codes import ERR_NONE, ERR_NONFINITE, FLAG_REBUILD, STATUS_DONE, STATUS_ERROR, STATUS_REBUILD
 from .cycles import cycles
 from .pair_lanes import (add_pair, add_row, gather_lane, hold, lane_forces, lane_forces_called, lane_result, put,
