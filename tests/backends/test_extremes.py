@@ -146,8 +146,10 @@ def test_end_of_step_kick_reports_errors_before_rebuilds():
         v = np.zeros((n, 3)) if v is None else v
         out_err = np.array(err, np.int64)
         errval = np.zeros(n)
-        status = _kick_chunk(0, n, x, v, np.zeros((n, 3)), f, np.zeros((n, 3)), x.copy(), np.ones(n), np.ones(n),
-                             out_err, errval, 1e-3, 5e-4, 1e-6)
+        ones = np.ones(3 * n)
+        status = _kick_chunk(np.uint64(0), np.uint64(n), x.reshape(-1), v.reshape(-1), np.zeros(3 * n), f.reshape(-1),
+                             np.zeros(3 * n), x.reshape(-1).copy(), ones, ones, np.empty(3 * n), f, out_err, errval,
+                             1e-3, 5e-4, 1e-6)
         return status, out_err, errval
 
     f = np.zeros((3, 3))

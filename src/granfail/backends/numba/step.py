@@ -46,21 +46,21 @@ PRANGE_ONLY = {"prange": True, "fusion": False, "comprehension": False, "reducti
 
 
 @njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
-def _start_body(k, f, tq, err, errval, mass, gravity, ext0, extrate, ext_t0, time):
-    """Gravity and the external force on body k; no torque and no error yet."""
-    f[k, 0] = mass[k] * gravity[0]
-    f[k, 1] = mass[k] * gravity[1]
-    f[k, 2] = mass[k] * gravity[2]
-    if ext_t0[k] == ext_t0[k]:  # NaN start time means: no external force on this body
-        ramp = max(time - ext_t0[k], 0.0)
-        f[k, 0] += ext0[k, 0] + extrate[k, 0] * ramp
-        f[k, 1] += ext0[k, 1] + extrate[k, 1] * ramp
-        f[k, 2] += ext0[k, 2] + extrate[k, 2] * ramp
-    tq[k, 0] = 0.0
-    tq[k, 1] = 0.0
-    tq[k, 2] = 0.0
-    err[k] = ERR_NONE
-    errval[k] = 0.0
+def _start_bodies(b0, b1, ff, tqf, mg3, err, errval, f, ext0, extrate, ext_t0, time):
+    """Gravity and the external force on bodies ``b0:b1``; no torque and no error yet. ``ff``,
+    ``tqf`` are the force and torque arrays flat, ``mg3`` the weights (mass times gravity) per
+    component: one loop over 3 numbers a body, which vectorises."""
+    for e in range(np.uint64(3) * b0, np.uint64(3) * b1):
+        ff[e] = mg3[e]
+        tqf[e] = 0.0
+    for k in range(b0, b1):
+        err[k] = ERR_NONE
+        errval[k] = 0.0
+        if ext_t0[k] == ext_t0[k]:  # NaN start time means: no external force on this body
+            ramp = max(time - ext_t0[k], 0.0)
+            f[k, 0] += ext0[k, 0] + extrate[k, 0] * ramp
+            f[k, 1] += ext0[k, 1] + extrate[k, 1] * ramp
+            f[k, 2] += ext0[k, 2] + extrate[k, 2] * ramp
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
@@ -101,22 +101,33 @@ def _cross_share(t, x, v, w, pi, pj, pstore, pfn, pft, pslide, pg, cross, cross_
 
 
 @njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
-def _kick_chunk(b0, b1, x, v, w, f, tq, x_ref, inv_mass, inv_inertia, err, errval, dt, hdt, skin_half_sq):
+def _kick_chunk(b0, b1, xf, vf, wf, ff, tqf, xrf, im3, ii3, sq3, f, err, errval, dt, hdt, skin_half_sq):
     """The end of a chunk's step once its bodies' forces are final: the second half-kick, the
     bodies whose next drift would leave half the skin flagged ``FLAG_REBUILD``, and non-finite
     forces flagged as errors. Returns the chunk's status (``STATUS_ERROR`` before
-    ``STATUS_REBUILD``). One loop over the bodies without a branch (counts and selects); the
-    rare non-finite force is looked for again afterwards."""
+    ``STATUS_REBUILD``).
+
+    The bodies' arrays come flat (``xf`` is ``x.reshape(-1)``, ...; ``im3``, ``ii3`` the inverse
+    mass and inertia per component): the kick and each component's next drift from the position
+    at the last build (its square into the scratch ``sq3``) are one loop over 3 numbers a body,
+    without a branch, which vectorises; a loop over bodies then sums the squares and sets the
+    flags. The rare non-finite force is looked for again afterwards."""
     nonfinite = 0
+    for e in range(np.uint64(3) * b0, np.uint64(3) * b1):
+        # x * 0 is 0 for a finite x, NaN for inf or NaN
+        nonfinite += pick(ff[e] * 0.0 == 0.0, np.int64(0), np.int64(1))
+        vf[e] += hdt * ff[e] * im3[e]
+        wf[e] += hdt * tqf[e] * ii3[e]
+        # where the next drift would take this component, from its position at the last build
+        # (the product of the next kick written another way than the kick's, dt * hdt first:
+        # one the kick shared would not be fused into its multiply-add, and change the kick)
+        d = xf[e] + dt * vf[e] + dt * hdt * ff[e] * im3[e] - xrf[e]
+        sq3[e] = d * d
     worst = ERR_NONE
     flagged = 0
     for k in range(b0, b1):
-        # x * 0 is 0 for a finite x, NaN for inf or NaN
-        nonfinite += pick(f[k, 0] * 0.0 + f[k, 1] * 0.0 + f[k, 2] * 0.0 == 0.0, np.int64(0), np.int64(1))
-        for c in range(3):
-            v[k, c] += hdt * f[k, c] * inv_mass[k]
-            w[k, c] += hdt * tq[k, c] * inv_inertia[k]
-        leaves = _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq)
+        e = np.uint64(3) * k
+        leaves = sq3[e] + sq3[e + np.uint64(1)] + sq3[e + np.uint64(2)] > skin_half_sq
         code = err[k]
         worst = max(worst, code)
         err[k] = pick(leaves & (code == ERR_NONE), np.int64(FLAG_REBUILD), code)
@@ -204,15 +215,19 @@ def run_steps(nsteps, step0, time_now, dt, skin_half_sq,
             if _drift_leaves_skin(k, x, v, f, x_ref, inv_mass, dt, hdt, skin_half_sq):
                 outcome[1] = STATUS_REBUILD
                 return
-    # The first half-kick and the drift over flat component arrays, the inverse mass and inertia
-    # repeated per component: one loop over 3 numbers a body vectorises (a loop over bodies with
-    # one over their three components does not). The same operations on the same numbers.
+    # The half-kicks, the drift and the bodies' starts over flat component arrays, the inverse
+    # mass and inertia and the weight repeated per component: one loop over 3 numbers a body
+    # vectorises (a loop over bodies with one over their three components does not). The same
+    # operations on the same numbers.
     im3 = np.empty(3 * n)
     ii3 = np.empty(3 * n)
+    mg3 = np.empty(3 * n)  # (the weights, for the bodies' starts: see _start_bodies)
     for k in range(n):
         for c in range(3):
             im3[3 * k + c] = inv_mass[k]
             ii3[3 * k + c] = inv_inertia[k]
+            mg3[3 * k + c] = mass[k] * gravity[c]
+    sq3 = np.empty(3 * n)  # (scratch of the kick: see _kick_chunk)
     chunk_status = np.zeros(nchunks, np.int64)
     rounds = nsteps if stepping else 1
     crossing = cross_chunk[nchunks] > 0
@@ -226,7 +241,8 @@ def run_steps(nsteps, step0, time_now, dt, skin_half_sq,
         # in beside them; and the walk is written out here, not an inlined function, whose 30-odd
         # arguments would have to come in tuples (Python passes more than 30 as a tuple, which
         # numba cannot inline, and the arrays unpacked from a tuple count as aliases).
-        xf, vf, wf, ff, tqf = x.reshape(-1), v.reshape(-1), w.reshape(-1), f.reshape(-1), tq.reshape(-1)
+        xf, vf, wf, ff, tqf, xrf = (x.reshape(-1), v.reshape(-1), w.reshape(-1), f.reshape(-1), tq.reshape(-1),
+                                    x_ref.reshape(-1))
         team = region_gate(bar, r, workers, GATE_PATIENCE)
         if team == 0:  # (another worker does it all)
             continue
@@ -256,8 +272,8 @@ def run_steps(nsteps, step0, time_now, dt, skin_half_sq,
                 b1 = np.uint64(chunk_body[t + 1])
                 buf = lanes[t]
                 ev = events[t]
+                _start_bodies(b0, b1, ff, tqf, mg3, err, errval, f, ext0, extrate, ext_t0, time)
                 for k in range(b0, b1):
-                    _start_body(k, f, tq, err, errval, mass, gravity, ext0, extrate, ext_t0, time)
                     for e in range(cross_off[k], cross_off[k + 1]):  # crossing pairs ending here, in order
                         add_row(k, cross_pair[e], 1, pg, f, tq, err, errval, max_overlap)
                 q = np.uint64(chunk_pair[t])  # unsigned indices: no negative-index wrap-around code
@@ -305,7 +321,7 @@ def run_steps(nsteps, step0, time_now, dt, skin_half_sq,
                 walls_of_chunk(b0, b1, x, v, w, wstore, wall_off, wall_list, wall_body, wfn, wft, wslide, buf,
                                friction, shear_update, dt, law, max_overlap, store, f, tq, err, errval)
                 if stepping:
-                    chunk_status[t] = _kick_chunk(b0, b1, x, v, w, f, tq, x_ref, inv_mass, inv_inertia, err, errval,
+                    chunk_status[t] = _kick_chunk(b0, b1, xf, vf, wf, ff, tqf, xrf, im3, ii3, sq3, f, err, errval,
                                                   dt, hdt, skin_half_sq)
                 chunk_cycles[t] += cycles() - started
             barrier(bar, team)
