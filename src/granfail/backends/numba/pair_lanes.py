@@ -21,10 +21,11 @@ from .stores import (BATCH, L_ADDS, L_CRI, L_CRJ, L_DX, L_DY, L_DZ, L_FNX, L_FNY
 
 
 @njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
-def add_pair(i, j, res, acc, f, tq, err, errval, max_overlap):
+def add_pair(i, j, res, acc, ff, tqf, err, errval, max_overlap):
     """Add the result ``res`` of the pair (i, j) (lane results, see :func:`lane_forces`) to body j and
     to ``acc``, body i's force and torque held in registers (see :func:`hold`); flag an
-    overlap. Returns the new ``acc``."""
+    overlap. Returns the new ``acc``. ``ff``, ``tqf`` are the force and torque arrays flat (see
+    :func:`gather_lane` for why), ``i`` and ``j`` unsigned."""
     gx, gy, gz, tor1, tor2, tor3, cri, crj, ratio = res
     if ratio > max_overlap:  # (inf: coincident centres)
         code = ERR_COINCIDENT if ratio == np.inf else ERR_OVERLAP
@@ -32,12 +33,13 @@ def add_pair(i, j, res, acc, f, tq, err, errval, max_overlap):
         err[j] = code
         errval[i] = ratio
         errval[j] = ratio
-    f[j, 0] -= gx
-    f[j, 1] -= gy
-    f[j, 2] -= gz
-    tq[j, 0] += -crj * tor1
-    tq[j, 1] += -crj * tor2
-    tq[j, 2] += -crj * tor3
+    e = np.uint64(3) * j
+    ff[e] -= gx
+    ff[e + np.uint64(1)] -= gy
+    ff[e + np.uint64(2)] -= gz
+    tqf[e] += -crj * tor1
+    tqf[e + np.uint64(1)] += -crj * tor2
+    tqf[e + np.uint64(2)] += -crj * tor3
     return (acc[0] + gx, acc[1] + gy, acc[2] + gz,
             acc[3] + -cri * tor1, acc[4] + -cri * tor2, acc[5] + -cri * tor3)
 
@@ -56,11 +58,14 @@ def lane_result(buf, k):
 
 
 @njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
-def hold(k, f, tq):
-    """Body k's force and torque, to be summed in registers while its pairs are walked (its
-    pairs are consecutive and nothing else adds to it meanwhile: the same sums in the same order
-    as adding in memory; measured 2x faster than adding in memory after a batch)."""
-    return f[k, 0], f[k, 1], f[k, 2], tq[k, 0], tq[k, 1], tq[k, 2]
+def hold(k, ff, tqf):
+    """Body k's force and torque (``ff``, ``tqf`` flat, k unsigned), to be summed in registers
+    while its pairs are walked (its pairs are consecutive and nothing else adds to it meanwhile:
+    the same sums in the same order as adding in memory; measured 2x faster than adding in
+    memory after a batch)."""
+    e = np.uint64(3) * k
+    return (ff[e], ff[e + np.uint64(1)], ff[e + np.uint64(2)],
+            tqf[e], tqf[e + np.uint64(1)], tqf[e + np.uint64(2)])
 
 
 @njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
@@ -72,20 +77,22 @@ def switch_held(change, fresh, acc):
 
 
 @njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
-def put(k, acc, f, tq):
+def put(k, acc, ff, tqf):
     """Store what :func:`hold` took from body k."""
-    f[k, 0] = acc[0]
-    f[k, 1] = acc[1]
-    f[k, 2] = acc[2]
-    tq[k, 0] = acc[3]
-    tq[k, 1] = acc[4]
-    tq[k, 2] = acc[5]
+    e = np.uint64(3) * k
+    ff[e] = acc[0]
+    ff[e + np.uint64(1)] = acc[1]
+    ff[e + np.uint64(2)] = acc[2]
+    tqf[e] = acc[3]
+    tqf[e + np.uint64(1)] = acc[4]
+    tqf[e + np.uint64(2)] = acc[5]
 
 
 
 @njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
-def add_row(k, p, side, pg, f, tq, err, errval, max_overlap):
-    """Add the stored result of a chunk-crossing pair p to body k (``side`` 0: k is i, 1: k is j)."""
+def add_row(k, p, side, pg, ff, tqf, err, errval, max_overlap):
+    """Add the stored result of a chunk-crossing pair p to body k (``side`` 0: k is i, 1: k is
+    j; ``ff``, ``tqf`` flat, k unsigned)."""
     ratio = pg[p, 8]  # overlap / smaller radius; 0 when apart, inf for coincident centres
     if ratio <= 0.0:
         return
@@ -96,38 +103,46 @@ def add_row(k, p, side, pg, f, tq, err, errval, max_overlap):
     if ratio > max_overlap:
         err[k] = ERR_OVERLAP
         errval[k] = ratio
+    e = np.uint64(3) * k
     if side == 0:
-        f[k, 0] += pg[p, 0]
-        f[k, 1] += pg[p, 1]
-        f[k, 2] += pg[p, 2]
-        tq[k, 0] += -pg[p, 6] * pg[p, 3]
-        tq[k, 1] += -pg[p, 6] * pg[p, 4]
-        tq[k, 2] += -pg[p, 6] * pg[p, 5]
+        ff[e] += pg[p, 0]
+        ff[e + np.uint64(1)] += pg[p, 1]
+        ff[e + np.uint64(2)] += pg[p, 2]
+        tqf[e] += -pg[p, 6] * pg[p, 3]
+        tqf[e + np.uint64(1)] += -pg[p, 6] * pg[p, 4]
+        tqf[e + np.uint64(2)] += -pg[p, 6] * pg[p, 5]
     else:
-        f[k, 0] -= pg[p, 0]
-        f[k, 1] -= pg[p, 1]
-        f[k, 2] -= pg[p, 2]
-        tq[k, 0] += -pg[p, 7] * pg[p, 3]
-        tq[k, 1] += -pg[p, 7] * pg[p, 4]
-        tq[k, 2] += -pg[p, 7] * pg[p, 5]
+        ff[e] -= pg[p, 0]
+        ff[e + np.uint64(1)] -= pg[p, 1]
+        ff[e + np.uint64(2)] -= pg[p, 2]
+        tqf[e] += -pg[p, 7] * pg[p, 3]
+        tqf[e + np.uint64(1)] += -pg[p, 7] * pg[p, 4]
+        tqf[e + np.uint64(2)] += -pg[p, 7] * pg[p, 5]
 
 
 
 @njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
-def gather_lane(buf, k, i, j, x, v, w):
-    """Inputs of the pair (i, j) in lane k: centre offset, relative velocity, both spins."""
-    buf[L_DX * BATCH + k] = x[i, 0] - x[j, 0]
-    buf[L_DY * BATCH + k] = x[i, 1] - x[j, 1]
-    buf[L_DZ * BATCH + k] = x[i, 2] - x[j, 2]
-    buf[L_VRX * BATCH + k] = v[i, 0] - v[j, 0]
-    buf[L_VRY * BATCH + k] = v[i, 1] - v[j, 1]
-    buf[L_VRZ * BATCH + k] = v[i, 2] - v[j, 2]
-    buf[L_WIX * BATCH + k] = w[i, 0]
-    buf[L_WIY * BATCH + k] = w[i, 1]
-    buf[L_WIZ * BATCH + k] = w[i, 2]
-    buf[L_WJX * BATCH + k] = w[j, 0]
-    buf[L_WJY * BATCH + k] = w[j, 1]
-    buf[L_WJZ * BATCH + k] = w[j, 2]
+def gather_lane(buf, k, i, j, xf, vf, wf):
+    """Inputs of the pair (i, j) (unsigned) in lane k: centre offset, relative velocity, both
+    spins. The bodies' arrays come flat (``xf`` is ``x.reshape(-1)``, ...): body i's row starts
+    at ``3 i``, a shift and an add, where a 2-D array's row needs its stride (a run-time value
+    to numba) loaded and multiplied."""
+    a = np.uint64(3) * i
+    b = np.uint64(3) * j
+    one = np.uint64(1)
+    two = np.uint64(2)
+    buf[L_DX * BATCH + k] = xf[a] - xf[b]
+    buf[L_DY * BATCH + k] = xf[a + one] - xf[b + one]
+    buf[L_DZ * BATCH + k] = xf[a + two] - xf[b + two]
+    buf[L_VRX * BATCH + k] = vf[a] - vf[b]
+    buf[L_VRY * BATCH + k] = vf[a + one] - vf[b + one]
+    buf[L_VRZ * BATCH + k] = vf[a + two] - vf[b + two]
+    buf[L_WIX * BATCH + k] = wf[a]
+    buf[L_WIY * BATCH + k] = wf[a + one]
+    buf[L_WIZ * BATCH + k] = wf[a + two]
+    buf[L_WJX * BATCH + k] = wf[b]
+    buf[L_WJY * BATCH + k] = wf[b + one]
+    buf[L_WJZ * BATCH + k] = wf[b + two]
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})

@@ -72,6 +72,7 @@ def _cross_share(t, x, v, w, pi, pj, pstore, pfn, pft, pslide, pg, cross, cross_
     buf = lanes[t]
     blk = cross_blocks[t]
     ev = events[t]
+    xf, vf, wf = x.reshape(-1), v.reshape(-1), w.reshape(-1)
     e = cross_chunk[t]
     e_end = cross_chunk[t + 1]
     while e < e_end:
@@ -83,7 +84,7 @@ def _cross_share(t, x, v, w, pi, pj, pstore, pfn, pft, pslide, pg, cross, cross_
             for c in range(PAIR_FIELDS):
                 blk[c * BATCH + k] = src[c * BATCH + lane]
             blk[P_OWN * BATCH + k] = 1.0
-            gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
+            gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), xf, vf, wf)
             ev[k] = p
         lane_forces_called(blk, buf, np.uint64(0), np.uint64(n), friction, shear_update, dt, law)
         for k in range(n):
@@ -275,7 +276,7 @@ def run_steps(nsteps, step0, time_now, dt, skin_half_sq,
                 _start_bodies(b0, b1, ff, tqf, mg3, err, errval, f, ext0, extrate, ext_t0, time)
                 for k in range(b0, b1):
                     for e in range(cross_off[k], cross_off[k + 1]):  # crossing pairs ending here, in order
-                        add_row(k, cross_pair[e], 1, pg, f, tq, err, errval, max_overlap)
+                        add_row(k, cross_pair[e], 1, pg, ff, tqf, err, errval, max_overlap)
                 q = np.uint64(chunk_pair[t])  # unsigned indices: no negative-index wrap-around code
                 q_end = np.uint64(chunk_pair[t + 1])
                 while q < q_end:
@@ -284,7 +285,7 @@ def run_steps(nsteps, step0, time_now, dt, skin_half_sq,
                     blk = pstore[row]
                     for k in range(k0, k1):
                         p = base + k
-                        gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), x, v, w)
+                        gather_lane(buf, k, np.uint64(pi[p]), np.uint64(pj[p]), xf, vf, wf)
                     if store:  # (the last step of a call: the lanes' snapshot results are kept)
                         lane_forces_called(blk, buf, k0, k1, friction, shear_update, dt, law)
                     else:
@@ -295,23 +296,23 @@ def run_steps(nsteps, step0, time_now, dt, skin_half_sq,
                         nadds += 1 if buf[L_ADDS * BATCH + k] != 0.0 else 0
                     # the body whose force and torque are summed in acc: its pairs are consecutive
                     held = np.uint64(pi[base + np.uint64(ev[0])]) if nadds else b0
-                    acc = hold(held, f, tq)
+                    acc = hold(held, ff, tqf)
                     for m in range(nadds):
                         k = np.uint64(ev[m])
                         p = base + k
                         i = np.uint64(pi[p])
                         j = np.uint64(pj[p])
-                        put(held, acc, f, tq)  # (written back each lane: a select, not a branch, takes the next body)
+                        put(held, acc, ff, tqf)  # (written back each lane: a select, not a branch, takes the next body)
                         if j >= b1:  # computed ahead (crossing into a later chunk): add its row
-                            add_row(i, p, 0, pg, f, tq, err, errval, max_overlap)
+                            add_row(i, p, 0, pg, ff, tqf, err, errval, max_overlap)
                             held = i
-                            acc = hold(i, f, tq)
+                            acc = hold(i, ff, tqf)
                             continue
-                        acc = switch_held(i != held, hold(i, f, tq), acc)
+                        acc = switch_held(i != held, hold(i, ff, tqf), acc)
                         held = i
-                        acc = add_pair(i, j, lane_result(buf, k), acc, f, tq, err, errval, max_overlap)
+                        acc = add_pair(i, j, lane_result(buf, k), acc, ff, tqf, err, errval, max_overlap)
                     if nadds:
-                        put(held, acc, f, tq)
+                        put(held, acc, ff, tqf)
                     if store:
                         for k in range(k0, k1):
                             p = base + k

@@ -125,22 +125,26 @@ def walls_of_chunk(b0, b1, x, v, w, wstore, wall_off, wall_list, wall_body, wfn,
     body's walls in wall order. A call of its own, once per chunk and step, not inlined into the
     step: 5 s less cold JIT at the same speed (paired A/B 0.991 on one thread, 0.983 on two; the
     pair walk, made a call the same way, was 1.2x slower and stays inlined)."""
+    # the bodies' arrays flat: a row at 3 b, not b times a stride numba only knows at run time
+    xf, vf, wf, ff, tqf = x.reshape(-1), v.reshape(-1), w.reshape(-1), f.reshape(-1), tq.reshape(-1)
+    one = np.uint64(1)
+    two = np.uint64(2)
     e = np.uint64(wall_off[b0])
     e_end = np.uint64(wall_off[b1])
     while e < e_end:
         base, row, k0, k1 = block_span(e, e_end)
         blk = wstore[row]
         for k in range(k0, k1):
-            b = np.uint64(wall_body[base + k])
-            buf[M_X * BATCH + k] = x[b, 0]
-            buf[M_Y * BATCH + k] = x[b, 1]
-            buf[M_Z * BATCH + k] = x[b, 2]
-            buf[M_VX * BATCH + k] = v[b, 0]
-            buf[M_VY * BATCH + k] = v[b, 1]
-            buf[M_VZ * BATCH + k] = v[b, 2]
-            buf[M_WX * BATCH + k] = w[b, 0]
-            buf[M_WY * BATCH + k] = w[b, 1]
-            buf[M_WZ * BATCH + k] = w[b, 2]
+            r = np.uint64(3) * np.uint64(wall_body[base + k])
+            buf[M_X * BATCH + k] = xf[r]
+            buf[M_Y * BATCH + k] = xf[r + one]
+            buf[M_Z * BATCH + k] = xf[r + two]
+            buf[M_VX * BATCH + k] = vf[r]
+            buf[M_VY * BATCH + k] = vf[r + one]
+            buf[M_VZ * BATCH + k] = vf[r + two]
+            buf[M_WX * BATCH + k] = wf[r]
+            buf[M_WY * BATCH + k] = wf[r + one]
+            buf[M_WZ * BATCH + k] = wf[r + two]
         wall_lane_forces(blk, buf, k0, k1, friction, shear_update, dt, law)
         for k in range(k0, k1):
             if buf[M_ADDS * BATCH + k] == 0.0:
@@ -157,12 +161,13 @@ def walls_of_chunk(b0, b1, x, v, w, wstore, wall_off, wall_list, wall_body, wfn,
                 err[b] = ERR_OVERLAP
                 errval[b] = delta / rad
             cr = buf[M_CR * BATCH + k]
-            f[b, 0] += buf[M_GX * BATCH + k]
-            f[b, 1] += buf[M_GY * BATCH + k]
-            f[b, 2] += buf[M_GZ * BATCH + k]
-            tq[b, 0] += -cr * buf[M_TX * BATCH + k]
-            tq[b, 1] += -cr * buf[M_TY * BATCH + k]
-            tq[b, 2] += -cr * buf[M_TZ * BATCH + k]
+            r = np.uint64(3) * b
+            ff[r] += buf[M_GX * BATCH + k]
+            ff[r + one] += buf[M_GY * BATCH + k]
+            ff[r + two] += buf[M_GZ * BATCH + k]
+            tqf[r] += -cr * buf[M_TX * BATCH + k]
+            tqf[r + one] += -cr * buf[M_TY * BATCH + k]
+            tqf[r + two] += -cr * buf[M_TZ * BATCH + k]
         if store:
             for k in range(k0, k1):
                 if buf[M_ADDS * BATCH + k] != 0.0 and buf[M_DIST * BATCH + k] <= 0.0:
