@@ -29,8 +29,11 @@ _BODY_ARRAYS = ("x", "v", "w", "f", "tq", "x_ref", "rad", "mass", "mat", "kind",
 _PAIR_ARRAYS = ("pi", "pj", "pxi", "pfn", "pft", "pdelta", "pslide")
 
 
-#: Default thread count is 1 below this many bodies (measured: a parallel step costs ~10 us of
-#: thread start-up on a quiet machine and milliseconds on a loaded one).
+#: Default thread count is 1 below this many bodies. Measured with one parallel region per call
+#: (truncated settled columns, fresh processes alternating; BENCHMARKS.md): two threads over
+#: one gave 1.15-1.26x at 400-700 bodies while the host ran both vCPUs at once, but 0.64x at 400
+#: and 1.0x at 1,000 minutes later, when it did not; 0.5-0.9x at 150-250. Each step's barriers
+#: cost a few microseconds when the partner runs and far more when it waits for its vCPU.
 SERIAL_BELOW = 1000
 
 
