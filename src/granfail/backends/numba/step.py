@@ -46,7 +46,7 @@ PRANGE_ONLY = {"prange": True, "fusion": False, "comprehension": False, "reducti
 
 
 @njit(cache=True, forceinline=True, _nrt=False, error_model="numpy", fastmath={"contract"})
-def _start_bodies(b0, b1, ff, tqf, mg3, err, errval, f, ext0, extrate, ext_t0, time):
+def _start_bodies(b0, b1, ff, tqf, mg3, err, errval, ext0, extrate, ext_t0, time):
     """Gravity and the external force on bodies ``b0:b1``; no torque and no error yet. ``ff``,
     ``tqf`` are the force and torque arrays flat, ``mg3`` the weights (mass times gravity) per
     component: one loop over 3 numbers a body, which vectorises."""
@@ -58,9 +58,10 @@ def _start_bodies(b0, b1, ff, tqf, mg3, err, errval, f, ext0, extrate, ext_t0, t
         errval[k] = 0.0
         if ext_t0[k] == ext_t0[k]:  # NaN start time means: no external force on this body
             ramp = max(time - ext_t0[k], 0.0)
-            f[k, 0] += ext0[k, 0] + extrate[k, 0] * ramp
-            f[k, 1] += ext0[k, 1] + extrate[k, 1] * ramp
-            f[k, 2] += ext0[k, 2] + extrate[k, 2] * ramp
+            e = np.uint64(3) * k
+            ff[e] += ext0[k, 0] + extrate[k, 0] * ramp
+            ff[e + np.uint64(1)] += ext0[k, 1] + extrate[k, 1] * ramp
+            ff[e + np.uint64(2)] += ext0[k, 2] + extrate[k, 2] * ramp
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
@@ -191,9 +192,10 @@ def run_steps(nsteps, step0, time_now, dt, skin_half_sq,
     nworkers, ...; each step has three phases, the workers meeting at a barrier after each
     (:func:`.atomics.barrier`; none with one worker): the first half-kick and the drift of each
     chunk's bodies; the pairs crossing into a later chunk, computed ahead into rows ``pg`` (an
-    even share per chunk); each chunk's bodies from scratch (:func:`_walk_chunk`) and the end of
-    their step. Every body sums the same terms in the same order as one thread walking all pairs
-    does: results are bit-identical for any thread count and any number of chunks. One region
+    even share per chunk); each chunk's bodies from scratch (its walk, written out in the
+    region's loop) and the end of their step. Every body sums the same terms in the same order
+    as one thread walking all pairs does: results are bit-identical for any thread count and any
+    number of chunks. One region
     per call, not several per step: starting one costs more than a barrier (BENCHMARKS.md). If the
     runtime does not run the workers at the same time, one of them does all the work
     (:func:`.atomics.region_gate`). ``bar`` is the barrier's scratch (:data:`.atomics.BARRIER_WORDS`).
@@ -273,7 +275,7 @@ def run_steps(nsteps, step0, time_now, dt, skin_half_sq,
                 b1 = np.uint64(chunk_body[t + 1])
                 buf = lanes[t]
                 ev = events[t]
-                _start_bodies(b0, b1, ff, tqf, mg3, err, errval, f, ext0, extrate, ext_t0, time)
+                _start_bodies(b0, b1, ff, tqf, mg3, err, errval, ext0, extrate, ext_t0, time)
                 for k in range(b0, b1):
                     for e in range(cross_off[k], cross_off[k + 1]):  # crossing pairs ending here, in order
                         add_row(k, cross_pair[e], 1, pg, ff, tqf, err, errval, max_overlap)
